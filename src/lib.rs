@@ -1,0 +1,5 @@
+//! prtref: a deterministic, pure-CPU reference renderer for Kim (2015)'s hybrid method —
+//! per-vertex SH lighting from precomputed radiance transfer, a shadow map and per-pixel Phong
+//! specular. See docs/architecture.md for how the stages fit together.
+
+pub mod sh;
