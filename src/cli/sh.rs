@@ -88,7 +88,7 @@ pub fn run(cmd: ShCommand) -> Result<(), Failure> {
                 write_out(&mut out, format_args!("l,m,index,value"))?;
                 for (i, v) in y.iter().enumerate() {
                     let (l, m) = sh::lm(i);
-                    write_out(&mut out, format_args!("{l},{m},{i},{v:e}"))?;
+                    write_out(&mut out, format_args!("{l},{m},{i},{:e}", v + 0.0))?;
                 }
             } else if let Some(path) = dirs {
                 let text =
@@ -108,7 +108,7 @@ pub fn run(cmd: ShCommand) -> Result<(), Failure> {
                         .map_err(|e| Failure::Run(format!("{}:{}: {e}", path.display(), ln + 1)))?;
                     for (i, val) in y.iter().enumerate() {
                         let (l, m) = sh::lm(i);
-                        write_out(&mut out, format_args!("{},{},{},{l},{m},{i},{val:e}", v[0], v[1], v[2]))?;
+                        write_out(&mut out, format_args!("{},{},{},{l},{m},{i},{:e}", v[0], v[1], v[2], val + 0.0))?;
                     }
                 }
             }
@@ -136,7 +136,7 @@ pub fn run(cmd: ShCommand) -> Result<(), Failure> {
             write_out(&mut out, format_args!("index,l,m,value"))?;
             for (i, v) in c.iter().enumerate() {
                 let (l, m) = sh::lm(i);
-                write_out(&mut out, format_args!("{i},{l},{m},{v:e}"))?;
+                write_out(&mut out, format_args!("{i},{l},{m},{:e}", v + 0.0))?;
             }
         }
     }
