@@ -1,0 +1,120 @@
+//! Homogeneous clipping (GL 4.6 §13.7): triangles are clipped as polygons in clip space against
+//! the six planes −w ≤ x, y, z ≤ w (Sutherland–Hodgman), varyings interpolated linearly in clip
+//! space, which is exact for them. There is no guard band: whatever crosses a plane is cut.
+//!
+//! Why the interpolation always runs from the inside vertex to the outside one: two triangles
+//! sharing an edge that crosses a plane then compute the same new vertex bit for bit, so the
+//! clipped edge stays shared and the pair stays watertight.
+
+/// A vertex in clip space with its varyings, in f64.
+#[derive(Clone, Copy, Debug)]
+pub struct ClipVert<const V: usize> {
+    pub pos: [f64; 4],
+    pub var: [f64; V],
+}
+
+/// Clip-plane distances d ≥ 0 inside, in the fixed order x ≥ −w, x ≤ w, y ≥ −w, y ≤ w,
+/// z ≥ −w, z ≤ w.
+#[inline]
+pub fn plane_dist(p: &[f64; 4], plane: usize) -> f64 {
+    match plane {
+        0 => p[3] + p[0],
+        1 => p[3] - p[0],
+        2 => p[3] + p[1],
+        3 => p[3] - p[1],
+        4 => p[3] + p[2],
+        _ => p[3] - p[2],
+    }
+}
+
+/// Bit k set: the point is outside plane k.
+#[inline]
+pub fn outcode(p: &[f64; 4]) -> u8 {
+    let mut c = 0;
+    for k in 0..6 {
+        if plane_dist(p, k) < 0.0 {
+            c |= 1 << k;
+        }
+    }
+    c
+}
+
+/// Sutherland–Hodgman's output never exceeds the input's size plus one per plane.
+pub const MAX_POLY: usize = 9;
+
+/// A small fixed-capacity polygon.
+#[derive(Clone, Copy)]
+pub struct Poly<const V: usize> {
+    pub v: [ClipVert<V>; MAX_POLY],
+    pub n: usize,
+}
+
+#[inline]
+fn lerp_from_inside<const V: usize>(inside: &ClipVert<V>, outside: &ClipVert<V>, plane: usize) -> ClipVert<V> {
+    let di = plane_dist(&inside.pos, plane);
+    let dout = plane_dist(&outside.pos, plane);
+    let t = di / (di - dout);
+    let mut r = *inside;
+    for k in 0..4 {
+        r.pos[k] = inside.pos[k] + t * (outside.pos[k] - inside.pos[k]);
+    }
+    for k in 0..V {
+        r.var[k] = inside.var[k] + t * (outside.var[k] - inside.var[k]);
+    }
+    r
+}
+
+/// Clips a triangle against the planes set in `mask` (from the vertices' outcodes). Returns
+/// the convex polygon left, with 0 vertices when nothing remains.
+pub fn clip_triangle<const V: usize>(tri: [ClipVert<V>; 3], mask: u8) -> Poly<V> {
+    let mut cur = Poly { v: [tri[0]; MAX_POLY], n: 3 };
+    cur.v[1] = tri[1];
+    cur.v[2] = tri[2];
+    for plane in 0..6 {
+        if mask & (1 << plane) == 0 {
+            continue;
+        }
+        let mut out = Poly { v: cur.v, n: 0 };
+        for i in 0..cur.n {
+            let a = cur.v[i];
+            let b = cur.v[(i + 1) % cur.n];
+            let da = plane_dist(&a.pos, plane);
+            let db = plane_dist(&b.pos, plane);
+            let (ain, bin) = (da >= 0.0, db >= 0.0);
+            if ain {
+                out.v[out.n] = a;
+                out.n += 1;
+            }
+            if ain != bin {
+                out.v[out.n] = if ain { lerp_from_inside(&a, &b, plane) } else { lerp_from_inside(&b, &a, plane) };
+                out.n += 1;
+            }
+        }
+        cur = out;
+        if cur.n < 3 {
+            cur.n = 0;
+            return cur;
+        }
+    }
+    cur
+}
+
+/// Clips a segment against the planes in `mask` (Liang–Barsky), keeping endpoint order.
+/// Returns None when nothing remains.
+pub fn clip_line<const V: usize>(a: ClipVert<V>, b: ClipVert<V>, mask: u8) -> Option<(ClipVert<V>, ClipVert<V>)> {
+    let (mut a, mut b) = (a, b);
+    for plane in 0..6 {
+        if mask & (1 << plane) == 0 {
+            continue;
+        }
+        let da = plane_dist(&a.pos, plane);
+        let db = plane_dist(&b.pos, plane);
+        match (da >= 0.0, db >= 0.0) {
+            (true, true) => {}
+            (false, false) => return None,
+            (true, false) => b = lerp_from_inside(&a, &b, plane),
+            (false, true) => a = lerp_from_inside(&b, &a, plane),
+        }
+    }
+    Some((a, b))
+}

@@ -1,0 +1,333 @@
+//! The reference rasterizer: a deterministic, binned scanline pipeline in GL's order
+//! (docs/raster.md has every rule and the GL/Vulkan section it follows).
+//!
+//! draw = vertex shading → primitive assembly → homogeneous clipping (clip.rs) → divide,
+//! viewport, snap, cull, setup (setup.rs) → binning into TILE×TILE tiles → per tile, the
+//! primitives in submission order: spans, 2×2 quads, interpolation (scan.rs, line.rs) →
+//! per-fragment operations (fragment.rs).
+//!
+//! Determinism by ownership (llvmpipe's): each tile is one thread's disjoint slice of the
+//! target and sees its primitives in API order, so every pixel is written by one thread in
+//! submission order, and the bytes are the same for any thread count. The serial and parallel
+//! executions run the same per-tile code.
+
+pub mod clip;
+pub mod fragment;
+pub mod line;
+pub mod scan;
+pub mod setup;
+pub mod shader;
+pub mod state;
+pub mod target;
+pub mod texture;
+
+use rayon::prelude::*;
+
+use clip::{ClipVert, clip_line, clip_triangle, outcode};
+use line::Line;
+use scan::TileRect;
+use setup::{Tri, WinVert, area2, is_culled, setup_triangle, to_window};
+pub use shader::{Fragment, FragmentShader, NoColor, VertexShader, VsOut};
+pub use state::{
+    CompareFunc, CullFace, FrontFace, PolygonMode, PolygonOffset, RasterState, Rect, StencilFace, StencilOp, Viewport,
+};
+pub use target::{Attachments, Framebuffer, TILE};
+
+/// glDrawElements' primitive types.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Topology {
+    Triangles,
+    Lines,
+}
+
+/// How a draw may use threads. Both give identical bytes; `Serial` is for callers that are
+/// already parallel (the hemi-cube runs one small target per vertex on each thread).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exec {
+    Parallel,
+    Serial,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DrawError {
+    IndexOutOfRange { position: usize, index: u32, vertices: usize },
+    IndexCount { count: usize, topology: Topology },
+    InvalidViewport(String),
+}
+
+impl std::fmt::Display for DrawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DrawError::IndexOutOfRange { position, index, vertices } => {
+                write!(f, "index {index} at position {position} is out of range for {vertices} vertices")
+            }
+            DrawError::IndexCount { count, topology } => {
+                write!(f, "{count} indices do not form whole {topology:?}")
+            }
+            DrawError::InvalidViewport(s) => write!(f, "invalid viewport: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for DrawError {}
+
+/// What a draw did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DrawStats {
+    pub primitives: usize,
+    /// Primitives dropped for a NaN or infinite clip position.
+    pub non_finite: usize,
+    /// Triangles (after clipping and culling) or line segments sent to scan conversion.
+    pub rasterized: usize,
+}
+
+pub(crate) enum Prim<const V: usize> {
+    Tri(Tri<V>),
+    Line(Line<V>),
+}
+
+impl<const V: usize> Prim<V> {
+    fn bbox(&self) -> [i64; 4] {
+        match self {
+            Prim::Tri(t) => t.bbox,
+            Prim::Line(l) => l.bbox,
+        }
+    }
+}
+
+fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
+    let mut var = [0.0; V];
+    for k in 0..V {
+        var[k] = o.varyings[k] as f64;
+    }
+    ClipVert { pos: o.position.map(|c| c as f64), var }
+}
+
+/// The pixel rectangle fragments may land in: the target ∩ the scissor box.
+fn clamp_rect(fb: &Framebuffer, state: &RasterState) -> [i64; 4] {
+    let mut r = [0, 0, fb.width as i64, fb.height as i64];
+    if let Some(s) = state.scissor {
+        r = [r[0].max(s.x), r[1].max(s.y), r[2].min(s.x + s.width.max(0)), r[3].min(s.y + s.height.max(0))];
+    }
+    r
+}
+
+/// Window vertices of a (possibly clipped) triangle, as a fan; None if any is degenerate.
+fn window_poly<const V: usize>(tri: [ClipVert<V>; 3], mask: u8, vp: &Viewport) -> Option<Vec<WinVert<V>>> {
+    let mut out = Vec::with_capacity(9);
+    if mask == 0 {
+        for c in &tri {
+            out.push(to_window(c, vp)?);
+        }
+    } else {
+        let poly = clip_triangle(tri, mask);
+        for c in &poly.v[..poly.n] {
+            out.push(to_window(c, vp)?);
+        }
+    }
+    if out.len() < 3 { None } else { Some(out) }
+}
+
+fn assemble_triangle<const V: usize>(
+    tri: [&VsOut<V>; 3],
+    state: &RasterState,
+    clamp: [i64; 4],
+    out: &mut Vec<Prim<V>>,
+) -> bool {
+    if tri.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
+        return false;
+    }
+    let flat = tri[2].varyings;
+    let cv = [to_clip(tri[0]), to_clip(tri[1]), to_clip(tri[2])];
+    let codes = [outcode(&cv[0].pos), outcode(&cv[1].pos), outcode(&cv[2].pos)];
+    if codes[0] & codes[1] & codes[2] != 0 {
+        return true;
+    }
+    let mask = codes[0] | codes[1] | codes[2];
+    let Some(poly) = window_poly(cv, mask, &state.viewport) else { return true };
+    // Facing is decided once for the whole clipped polygon (its doubled area is the sum of its
+    // fan's), so snapping cannot flip one sliver of it.
+    let poly_area: i64 = (1..poly.len() - 1).map(|k| area2(&[poly[0], poly[k], poly[k + 1]])).sum();
+    let (culled, front) = is_culled(poly_area, state.cull, state.front_face);
+    if culled {
+        return true;
+    }
+    match state.polygon_mode {
+        state::PolygonMode::Fill => {
+            for k in 1..poly.len() - 1 {
+                let fan = [poly[0], poly[k], poly[k + 1]];
+                // Each fan triangle is set up with the polygon's facing; its own zero-area
+                // slivers are skipped.
+                if area2(&fan) == 0 || (area2(&fan) > 0) != (poly_area > 0) {
+                    continue;
+                }
+                if let Some(mut t) =
+                    setup_triangle(fan, &flat, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp)
+                {
+                    t.front = front;
+                    out.push(Prim::Tri(t));
+                }
+            }
+        }
+        state::PolygonMode::Line => {
+            // The offset of the polygon: its slope from a setup of the whole (unclipped-facing)
+            // triangle, its r from its depths.
+            let z_offset = state.polygon_offset.map_or(0.0, |o| {
+                let t = setup_triangle(
+                    [poly[0], poly[1], poly[2]],
+                    &flat,
+                    CullFace::None,
+                    FrontFace::Ccw,
+                    None,
+                    [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4],
+                );
+                let m = t.map_or(0.0, |t| t.z.dx.abs().max(t.z.dy.abs()));
+                let zmax = poly.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+                m * o.factor as f64 + setup::offset_unit_r(zmax) * o.units as f64
+            });
+            for e in 0..3 {
+                let (a, b) = (cv[e], cv[(e + 1) % 3]);
+                let m = outcode(&a.pos) | outcode(&b.pos);
+                if let Some((a, b)) = clip_line(a, b, m)
+                    && let (Some(wa), Some(wb)) = (to_window(&a, &state.viewport), to_window(&b, &state.viewport))
+                    && let Some(l) = Line::new(wa, wb, flat, front, z_offset, clamp)
+                {
+                    out.push(Prim::Line(l));
+                }
+            }
+        }
+    }
+    true
+}
+
+fn assemble_line<const V: usize>(
+    seg: [&VsOut<V>; 2],
+    state: &RasterState,
+    clamp: [i64; 4],
+    out: &mut Vec<Prim<V>>,
+) -> bool {
+    if seg.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
+        return false;
+    }
+    let (a, b) = (to_clip(seg[0]), to_clip(seg[1]));
+    let m = outcode(&a.pos) | outcode(&b.pos);
+    if let Some((a, b)) = clip_line(a, b, m)
+        && let (Some(wa), Some(wb)) = (to_window(&a, &state.viewport), to_window(&b, &state.viewport))
+        && let Some(l) = Line::new(wa, wb, seg[1].varyings, true, 0.0, clamp)
+    {
+        out.push(Prim::Line(l));
+    }
+    true
+}
+
+/// glDrawElements: draws `indices` (three or two per primitive) of `vertices` into `fb`.
+#[allow(clippy::too_many_arguments)]
+pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
+    fb: &mut Framebuffer,
+    state: &RasterState,
+    vs: &VS,
+    fs: &FS,
+    vertices: &[VS::Vertex],
+    indices: &[u32],
+    topology: Topology,
+    exec: Exec,
+) -> Result<DrawStats, DrawError> {
+    let per = match topology {
+        Topology::Triangles => 3,
+        Topology::Lines => 2,
+    };
+    if !indices.len().is_multiple_of(per) {
+        return Err(DrawError::IndexCount { count: indices.len(), topology });
+    }
+    if let Some(position) = indices.iter().position(|&i| i as usize >= vertices.len()) {
+        return Err(DrawError::IndexOutOfRange { position, index: indices[position], vertices: vertices.len() });
+    }
+    let vp = &state.viewport;
+    let lim = 1.0e7;
+    if ![vp.x, vp.y, vp.width, vp.height].iter().all(|c| c.is_finite() && c.abs() <= lim)
+        || vp.width <= 0.0
+        || vp.height <= 0.0
+    {
+        return Err(DrawError::InvalidViewport(format!("{vp:?}")));
+    }
+    let parallel = exec == Exec::Parallel && rayon::current_num_threads() > 1;
+
+    // 1. Vertex shading.
+    let outs: Vec<VsOut<V>> = if parallel && vertices.len() >= 4096 {
+        vertices.par_iter().map(|v| vs.shade(v)).collect()
+    } else {
+        vertices.iter().map(|v| vs.shade(v)).collect()
+    };
+
+    // 2–3. Assembly, clipping, setup; chunks are concatenated in submission order.
+    let clamp = clamp_rect(fb, state);
+    let chunk = 2048 * per;
+    let process = |idx: &[u32]| -> (Vec<Prim<V>>, usize) {
+        let mut out = Vec::with_capacity(idx.len() / per);
+        let mut bad = 0;
+        for p in idx.chunks_exact(per) {
+            let ok = match topology {
+                Topology::Triangles => assemble_triangle(
+                    [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
+                    state,
+                    clamp,
+                    &mut out,
+                ),
+                Topology::Lines => assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut out),
+            };
+            if !ok {
+                bad += 1;
+            }
+        }
+        (out, bad)
+    };
+    let (prims, non_finite) = if parallel && indices.len() > chunk {
+        let parts: Vec<(Vec<Prim<V>>, usize)> = indices.par_chunks(chunk).map(process).collect();
+        let bad = parts.iter().map(|p| p.1).sum();
+        (parts.into_iter().flat_map(|p| p.0).collect::<Vec<_>>(), bad)
+    } else {
+        process(indices)
+    };
+    let stats = DrawStats { primitives: indices.len() / per, non_finite, rasterized: prims.len() };
+    if prims.is_empty() {
+        return Ok(stats);
+    }
+
+    // 4. Binning: each tile's list holds its primitives in submission order.
+    let (tx, ty) = (fb.tiles_x, fb.tiles_y);
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tx * ty];
+    let t = TILE as i64;
+    for (i, p) in prims.iter().enumerate() {
+        let b = p.bbox();
+        let (bx0, by0) = (b[0].div_euclid(t).max(0), b[1].div_euclid(t).max(0));
+        let (bx1, by1) = ((b[2] - 1).div_euclid(t).min(tx as i64 - 1), (b[3] - 1).div_euclid(t).min(ty as i64 - 1));
+        for y in by0..=by1 {
+            for x in bx0..=bx1 {
+                bins[(y as usize) * tx + x as usize].push(i as u32);
+            }
+        }
+    }
+
+    // 5. Scan conversion, one tile per task.
+    let (w, h) = (fb.width, fb.height);
+    let flat = VS::FLAT;
+    let run_tile = |(mut tile, bin): (target::TileMut, &Vec<u32>)| {
+        if bin.is_empty() {
+            return;
+        }
+        let r = TileRect::of(&tile, w, h);
+        for &i in bin {
+            match &prims[i as usize] {
+                Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
+                Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+            }
+        }
+    };
+    let tiles = fb.tiles_mut();
+    if parallel && tiles.len() > 1 {
+        tiles.into_par_iter().zip(bins.par_iter()).for_each(run_tile);
+    } else {
+        tiles.into_iter().zip(bins.iter()).for_each(run_tile);
+    }
+    Ok(stats)
+}

@@ -1,0 +1,186 @@
+//! Scan conversion of one triangle inside one tile (docs/raster.md §Traversal): rows in pairs,
+//! each row's covered span from the edge functions (never a per-pixel test over the bounding
+//! box), fragments grouped into 2×2 quads aligned to even window coordinates, perspective-
+//! correct varyings for every lane (helpers included), and the per-fragment operations.
+//!
+//! Three paths give the same bytes and differ only in work skipped: no colour to write and no
+//! discard → no shading at all (depth/stencil spans); no discard → early depth/stencil, then
+//! shading of the survivors; discard → shading first, tests after.
+
+use super::fragment::{depth_stencil, write_color};
+use super::setup::{Plane, Tri};
+use super::shader::{Fragment, FragmentShader};
+use super::state::RasterState;
+use super::target::{TILE, TileMut};
+
+/// Window depth at a pixel centre offset (rx, ry) from the triangle's origin, clamped to the
+/// depth range [0, 1] (only polygon offset or rounding can leave it) and stored as f32.
+#[inline]
+pub fn depth_at(z: &Plane, rx: f64, ry: f64) -> f32 {
+    let v = z.at(rx, ry);
+    (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32
+}
+
+pub(crate) struct TileRect {
+    pub x0: i64,
+    pub y0: i64,
+    pub x1: i64,
+    pub y1: i64,
+}
+
+impl TileRect {
+    pub fn of(tile: &TileMut, width: usize, height: usize) -> TileRect {
+        let x0 = (tile.tx * TILE) as i64;
+        let y0 = (tile.ty * TILE) as i64;
+        TileRect { x0, y0, x1: (x0 + TILE as i64).min(width as i64), y1: (y0 + TILE as i64).min(height as i64) }
+    }
+
+    #[inline]
+    pub fn local(&self, x: i64, y: i64) -> usize {
+        ((y - self.y0) as usize) * TILE + (x - self.x0) as usize
+    }
+}
+
+/// Interpolates all varyings at one pixel: GL/Vulkan's f = Σ(a_i f_i/w_i) / Σ(a_i/w_i), as the
+/// ratio of the two planes; flat varyings come from the provoking vertex.
+#[inline]
+fn varyings_at<const V: usize>(tri: &Tri<V>, flat_mask: u64, rx: f64, ry: f64) -> [f32; V] {
+    let iw = tri.inv_w.at(rx, ry);
+    let w = 1.0 / iw;
+    let mut out = [0.0f32; V];
+    for k in 0..V {
+        out[k] = if flat_mask & (1 << k) != 0 { tri.flat[k] } else { (tri.var_w[k].at(rx, ry) * w) as f32 };
+    }
+    out
+}
+
+pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &Tri<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) {
+    let x0 = tri.bbox[0].max(r.x0);
+    let x1 = tri.bbox[2].min(r.x1);
+    let y0 = tri.bbox[1].max(r.y0);
+    let y1 = tri.bbox[3].min(r.y1);
+    if x0 >= x1 || y0 >= y1 {
+        return;
+    }
+    let color_needed = tile.color.is_some() && state.color_mask.iter().any(|&m| m);
+    let (ox, oy) = (tri.origin[0], tri.origin[1]);
+
+    if !color_needed && !FS::DISCARDS {
+        // Depth/stencil only: no shader runs, so quads are not needed.
+        for y in y0..y1 {
+            let (lo, hi) = tri.span(y, x0, x1);
+            let ry = y as f64 + 0.5 - oy;
+            for x in lo..hi {
+                let i = r.local(x, y);
+                let z = depth_at(&tri.z, x as f64 + 0.5 - ox, ry);
+                let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
+                let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
+                depth_stencil(state, tri.front, z, d, s);
+            }
+        }
+        return;
+    }
+
+    let mut yq = y0 & !1;
+    while yq < y1 {
+        let rows = [yq, yq + 1];
+        let mut spans = [(0i64, 0i64); 2];
+        for (j, &y) in rows.iter().enumerate() {
+            spans[j] = if y >= y0 && y < y1 { tri.span(y, x0, x1) } else { (0, 0) };
+        }
+        let lo = spans.iter().filter(|s| s.0 < s.1).map(|s| s.0).min();
+        let hi = spans.iter().filter(|s| s.0 < s.1).map(|s| s.1).max();
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            let mut xq = lo & !1;
+            while xq < hi {
+                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, &spans);
+                xq += 2;
+            }
+        }
+        yq += 2;
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn shade_quad<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &Tri<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+    xq: i64,
+    yq: i64,
+    spans: &[(i64, i64); 2],
+) {
+    let lanes = [(xq, yq), (xq + 1, yq), (xq, yq + 1), (xq + 1, yq + 1)];
+    let mut covered = [false; 4];
+    for (l, &(x, _)) in lanes.iter().enumerate() {
+        let s = spans[l >> 1];
+        covered[l] = x >= s.0 && x < s.1;
+    }
+    if !covered.iter().any(|&c| c) {
+        return;
+    }
+    let (ox, oy) = (tri.origin[0], tri.origin[1]);
+    let mut z = [0f32; 4];
+    for l in 0..4 {
+        if covered[l] {
+            z[l] = depth_at(&tri.z, lanes[l].0 as f64 + 0.5 - ox, lanes[l].1 as f64 + 0.5 - oy);
+        }
+    }
+    let mut alive = covered;
+    if !FS::DISCARDS {
+        for l in 0..4 {
+            if alive[l] {
+                let i = r.local(lanes[l].0, lanes[l].1);
+                let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
+                let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
+                alive[l] = depth_stencil(state, tri.front, z[l], d, s);
+            }
+        }
+        if !alive.iter().any(|&a| a) {
+            return;
+        }
+    }
+    let mut quad = [[0f32; V]; 4];
+    let mut inv_w = [0f64; 4];
+    for l in 0..4 {
+        let (rx, ry) = (lanes[l].0 as f64 + 0.5 - ox, lanes[l].1 as f64 + 0.5 - oy);
+        quad[l] = varyings_at(tri, flat_mask, rx, ry);
+        inv_w[l] = tri.inv_w.at(rx, ry);
+    }
+    for l in 0..4 {
+        if !alive[l] {
+            continue;
+        }
+        let (x, y) = lanes[l];
+        let frag = Fragment {
+            frag_coord: [x as f32 + 0.5, y as f32 + 0.5, z[l], inv_w[l] as f32],
+            front_facing: tri.front,
+            varyings: quad[l],
+            quad: &quad,
+            lane: l,
+        };
+        let Some(c) = fs.shade(&frag) else { continue };
+        let i = r.local(x, y);
+        if FS::DISCARDS {
+            let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
+            let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
+            if !depth_stencil(state, tri.front, z[l], d, s) {
+                continue;
+            }
+        }
+        if let Some(col) = tile.color.as_deref_mut() {
+            write_color(&mut col[i], c, state.color_mask);
+        }
+    }
+}

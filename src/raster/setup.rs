@@ -1,0 +1,250 @@
+//! Triangle setup (docs/raster.md §Setup): perspective divide, viewport transform, snapping to
+//! 8 sub-pixel bits, culling by the signed area of the snapped vertices, the canonical vertex
+//! rotation, the exact i64 edge functions with the top-left tie rule, and the attribute planes
+//! (depth linear in window space, varyings perspective-correct, GL/Vulkan's formula).
+//!
+//! One source of truth: coverage, culling and the attribute planes all come from the same
+//! snapped integer vertices.
+
+use super::clip::ClipVert;
+use super::state::{CullFace, FrontFace, PolygonOffset, Viewport};
+
+/// Sub-pixel precision: window x, y are snapped to 1/256 pixel (as D3D10+, llvmpipe and the CTS
+/// reference rasterizer do).
+pub const SUBPIXEL_BITS: u32 = 8;
+pub const SUB: i64 = 1 << SUBPIXEL_BITS;
+const HALF: i64 = SUB / 2;
+
+/// A vertex after the viewport transform: snapped x, y; window z; 1/w; varyings / w.
+#[derive(Clone, Copy, Debug)]
+pub struct WinVert<const V: usize> {
+    pub x: i64,
+    pub y: i64,
+    pub z: f64,
+    pub inv_w: f64,
+    pub var_w: [f64; V],
+}
+
+/// Largest |window coordinate| accepted: beyond it the vertex is dropped rather than risking
+/// i64 overflow in the edge functions (clipping keeps real geometry far inside it).
+const MAX_WINDOW: f64 = (1u64 << 40) as f64;
+
+/// Perspective divide and viewport transform (GL 4.6 §13.8.1); depth range [0, 1]:
+/// z_w = 0.5·z_ndc + 0.5. Returns None for w ≤ 0 or non-finite results (degenerate after
+/// clipping: only a polygon through the eye can reach w = 0).
+pub fn to_window<const V: usize>(c: &ClipVert<V>, vp: &Viewport) -> Option<WinVert<V>> {
+    let w = c.pos[3];
+    if !(w > 0.0) {
+        return None;
+    }
+    let inv_w = 1.0 / w;
+    let xw = (c.pos[0] * inv_w + 1.0) * 0.5 * vp.width + vp.x;
+    let yw = (c.pos[1] * inv_w + 1.0) * 0.5 * vp.height + vp.y;
+    let zw = 0.5 * (c.pos[2] * inv_w) + 0.5;
+    if !(xw.abs() < MAX_WINDOW && yw.abs() < MAX_WINDOW && zw.is_finite() && inv_w.is_finite()) {
+        return None;
+    }
+    let mut var_w = [0.0; V];
+    for k in 0..V {
+        var_w[k] = c.var[k] * inv_w;
+    }
+    Some(WinVert {
+        x: (xw * SUB as f64).round_ties_even() as i64,
+        y: (yw * SUB as f64).round_ties_even() as i64,
+        z: zw,
+        inv_w,
+        var_w,
+    })
+}
+
+/// An attribute plane f(x, y) = c + dx·(x − x0) + dy·(y − y0), with (x, y) a pixel centre and
+/// (x0, y0) the canonical first vertex, in pixels.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Plane {
+    pub c: f64,
+    pub dx: f64,
+    pub dy: f64,
+}
+
+impl Plane {
+    #[inline]
+    pub fn at(&self, rx: f64, ry: f64) -> f64 {
+        self.c + self.dx * rx + self.dy * ry
+    }
+}
+
+/// A triangle ready for scan conversion.
+#[derive(Clone, Copy, Debug)]
+pub struct Tri<const V: usize> {
+    /// Edge i runs from vertex i to vertex i+1 of the canonical CCW order;
+    /// E_i(p) = a·p_x + b·p_y + c in sub-pixel units, covered iff E_i + bias_i ≥ 0 for all i.
+    pub ea: [i64; 3],
+    pub eb: [i64; 3],
+    pub ec: [i64; 3],
+    pub bias: [i64; 3],
+    /// Pixel bounding box, inclusive-exclusive: [x0, x1) × [y0, y1), already clamped to the
+    /// target and scissor.
+    pub bbox: [i64; 4],
+    /// The canonical first vertex, in pixels.
+    pub origin: [f64; 2],
+    pub z: Plane,
+    pub inv_w: Plane,
+    pub var_w: [Plane; V],
+    /// Values of flat varyings (from the provoking vertex).
+    pub flat: [f32; V],
+    pub front: bool,
+}
+
+/// Cull decision from the signed doubled area of the snapped window triangle (y up, so CCW is
+/// positive). Zero area is always culled.
+pub fn is_culled(area2: i64, cull: CullFace, front_face: FrontFace) -> (bool, bool) {
+    if area2 == 0 {
+        return (true, true);
+    }
+    let front = (area2 > 0) == (front_face == FrontFace::Ccw);
+    let culled = match cull {
+        CullFace::None => false,
+        CullFace::Front => front,
+        CullFace::Back => !front,
+        CullFace::FrontAndBack => true,
+    };
+    (culled, front)
+}
+
+#[inline]
+pub fn area2<const V: usize>(v: &[WinVert<V>; 3]) -> i64 {
+    (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y)
+}
+
+/// GL's r for a 32-bit float depth buffer: 2^(e − 23), e the exponent of the largest |z| of
+/// the primitive (z = m·2^e, 1 ≤ m < 2); z = 0 or denormal uses e = −126.
+pub fn offset_unit_r(max_abs_z: f64) -> f64 {
+    let z = max_abs_z as f32;
+    let bits = z.to_bits();
+    let biased = ((bits >> 23) & 0xff) as i32;
+    let e = if biased == 0 { -126 } else { biased - 127 };
+    (2.0f64).powi(e - 23)
+}
+
+/// Builds a triangle from three window vertices in submission order (v[2] is the provoking
+/// vertex). Returns None when culled or empty inside `clamp` ([x0, y0, x1, y1] pixels).
+#[allow(clippy::too_many_arguments)]
+pub fn setup_triangle<const V: usize>(
+    v: [WinVert<V>; 3],
+    flat_src: &[f32; V],
+    cull: CullFace,
+    front_face: FrontFace,
+    offset: Option<PolygonOffset>,
+    clamp: [i64; 4],
+) -> Option<Tri<V>> {
+    let a2 = area2(&v);
+    let (culled, front) = is_culled(a2, cull, front_face);
+    if culled {
+        return None;
+    }
+    // Counter-clockwise order, then rotated so the lowest (y, then x) vertex comes first: the
+    // same triangle gives the same setup whatever its winding or first vertex.
+    let mut v = v;
+    if a2 < 0 {
+        v.swap(1, 2);
+    }
+    let first = (0..3).min_by_key(|&i| (v[i].y, v[i].x)).unwrap_or(0);
+    v.rotate_left(first);
+    let area = a2.abs();
+
+    let mut ea = [0i64; 3];
+    let mut eb = [0i64; 3];
+    let mut ec = [0i64; 3];
+    let mut bias = [0i64; 3];
+    for i in 0..3 {
+        let (p, q) = (&v[i], &v[(i + 1) % 3]);
+        let (dx, dy) = (q.x - p.x, q.y - p.y);
+        ea[i] = -dy;
+        eb[i] = dx;
+        ec[i] = dy * p.x - dx * p.y;
+        // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
+        // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
+        let inclusive = dy < 0 || (dy == 0 && dx < 0);
+        bias[i] = if inclusive { 0 } else { -1 };
+    }
+
+    let xmin = v.iter().map(|p| p.x).min().unwrap_or(0);
+    let xmax = v.iter().map(|p| p.x).max().unwrap_or(0);
+    let ymin = v.iter().map(|p| p.y).min().unwrap_or(0);
+    let ymax = v.iter().map(|p| p.y).max().unwrap_or(0);
+    // Pixel x is a candidate iff its centre SUB·x + HALF lies in [xmin, xmax].
+    let bbox = [
+        (xmin - HALF + SUB - 1).div_euclid(SUB).max(clamp[0]),
+        ((ymin - HALF + SUB - 1).div_euclid(SUB)).max(clamp[1]),
+        ((xmax - HALF).div_euclid(SUB) + 1).min(clamp[2]),
+        ((ymax - HALF).div_euclid(SUB) + 1).min(clamp[3]),
+    ];
+    if bbox[0] >= bbox[2] || bbox[1] >= bbox[3] {
+        return None;
+    }
+
+    let s = SUB as f64;
+    let (x0, y0) = (v[0].x as f64 / s, v[0].y as f64 / s);
+    let (x1, y1) = ((v[1].x - v[0].x) as f64 / s, (v[1].y - v[0].y) as f64 / s);
+    let (x2, y2) = ((v[2].x - v[0].x) as f64 / s, (v[2].y - v[0].y) as f64 / s);
+    let inv_d = (s * s) / area as f64;
+    let plane = |f0: f64, f1: f64, f2: f64| {
+        let (d1, d2) = (f1 - f0, f2 - f0);
+        Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d }
+    };
+    let mut z = plane(v[0].z, v[1].z, v[2].z);
+    if let Some(o) = offset {
+        let m = z.dx.abs().max(z.dy.abs());
+        let zmax = v.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+        z.c += m * o.factor as f64 + offset_unit_r(zmax) * o.units as f64;
+    }
+    let inv_w = plane(v[0].inv_w, v[1].inv_w, v[2].inv_w);
+    let mut var_w = [Plane::default(); V];
+    for k in 0..V {
+        var_w[k] = plane(v[0].var_w[k], v[1].var_w[k], v[2].var_w[k]);
+    }
+    Some(Tri { ea, eb, ec, bias, bbox, origin: [x0, y0], z, inv_w, var_w, flat: *flat_src, front })
+}
+
+impl<const V: usize> Tri<V> {
+    /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
+    /// intersected with [xlo, xhi).
+    #[inline]
+    pub fn span(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
+        let py = y * SUB + HALF;
+        let (mut lo, mut hi) = (xlo, xhi);
+        for i in 0..3 {
+            let a = self.ea[i];
+            // E(x) = a·(SUB·x + HALF) + b·py + c + bias ≥ 0
+            let k = a * HALF + self.eb[i] * py + self.ec[i] + self.bias[i];
+            let step = a * SUB;
+            if step > 0 {
+                lo = lo.max((-k + step - 1).div_euclid(step));
+            } else if step < 0 {
+                hi = hi.min(k.div_euclid(-step) + 1);
+            } else if k < 0 {
+                return (0, 0);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Whether the centre of pixel (x, y) is covered: the per-pixel form of `span`, for tests.
+    pub fn covers(&self, x: i64, y: i64) -> bool {
+        let (px, py) = (x * SUB + HALF, y * SUB + HALF);
+        (0..3).all(|i| self.ea[i] * px + self.eb[i] * py + self.ec[i] + self.bias[i] >= 0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_r_for_float_depth() {
+        assert_eq!(offset_unit_r(0.5), 2f64.powi(-24));
+        assert_eq!(offset_unit_r(0.75), 2f64.powi(-24));
+        assert_eq!(offset_unit_r(1.0), 2f64.powi(-23));
+        assert_eq!(offset_unit_r(0.0), 2f64.powi(-149));
+    }
+}

@@ -1,0 +1,88 @@
+//! The programmable stages as traits (euc's shape): a vertex shader maps one vertex to a clip
+//! position and V varyings; a fragment shader maps one interpolated fragment to a colour or a
+//! discard. V is a const generic, so varyings live in fixed arrays and nothing allocates per
+//! fragment.
+//!
+//! Derivatives: fragments are shaded in 2×2 quads, as GPUs do. Every lane of a quad — helper
+//! lanes outside the primitive too — has its varyings interpolated at its own pixel centre, so
+//! `dfdx`/`dfdy` of any varying, or of any function of the varyings (`dfdx_of`), are exact
+//! finite differences across the quad (GLSL's dFdxFine/dFdyFine). Shaders are pure functions,
+//! so not computing a helper lane's colour — it is never written — is the same as running it.
+
+/// What a vertex shader produces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VsOut<const V: usize> {
+    /// gl_Position, in clip space.
+    pub position: [f32; 4],
+    pub varyings: [f32; V],
+}
+
+pub trait VertexShader<const V: usize>: Sync {
+    type Vertex: Sync;
+    /// Bit k set: varying k is `flat`, taken from the provoking vertex (the last vertex of a
+    /// triangle or line, GL's default GL_LAST_VERTEX_CONVENTION) instead of interpolated.
+    const FLAT: u64 = 0;
+    fn shade(&self, v: &Self::Vertex) -> VsOut<V>;
+}
+
+/// One fragment handed to a fragment shader.
+#[derive(Clone, Copy, Debug)]
+pub struct Fragment<'a, const V: usize> {
+    /// gl_FragCoord: (x + 0.5, y + 0.5, window depth, 1/w_clip).
+    pub frag_coord: [f32; 4],
+    /// gl_FrontFacing (always true for lines).
+    pub front_facing: bool,
+    pub varyings: [f32; V],
+    /// The varyings of the four lanes of this fragment's quad: (x0,y0), (x0+1,y0), (x0,y0+1),
+    /// (x0+1,y0+1) in window coordinates (y up).
+    pub quad: &'a [[f32; V]; 4],
+    /// This fragment's lane in `quad`.
+    pub lane: usize,
+}
+
+impl<const V: usize> Fragment<'_, V> {
+    /// dFdx of varying k: right lane minus left lane of this fragment's row of the quad.
+    #[inline]
+    pub fn dfdx(&self, k: usize) -> f32 {
+        let r = self.lane & 2;
+        self.quad[r + 1][k] - self.quad[r][k]
+    }
+
+    /// dFdy of varying k: upper lane minus lower lane of this fragment's column (y up).
+    #[inline]
+    pub fn dfdy(&self, k: usize) -> f32 {
+        let c = self.lane & 1;
+        self.quad[c + 2][k] - self.quad[c][k]
+    }
+
+    /// dFdx of any function of the varyings, evaluated on the two lanes of this row.
+    #[inline]
+    pub fn dfdx_of(&self, f: impl Fn(&[f32; V]) -> f32) -> f32 {
+        let r = self.lane & 2;
+        f(&self.quad[r + 1]) - f(&self.quad[r])
+    }
+
+    /// dFdy of any function of the varyings, evaluated on the two lanes of this column.
+    #[inline]
+    pub fn dfdy_of(&self, f: impl Fn(&[f32; V]) -> f32) -> f32 {
+        let c = self.lane & 1;
+        f(&self.quad[c + 2]) - f(&self.quad[c])
+    }
+}
+
+pub trait FragmentShader<const V: usize>: Sync {
+    /// Whether `shade` may return `None` (GLSL `discard`). A shader that never discards gets
+    /// early depth and stencil tests; the results are identical either way (docs/raster.md).
+    const DISCARDS: bool = false;
+    /// The fragment's colour, or `None` to discard it.
+    fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
+}
+
+/// A fragment shader for targets without colour: never invoked when it cannot discard.
+pub struct NoColor;
+
+impl<const V: usize> FragmentShader<V> for NoColor {
+    fn shade(&self, _: &Fragment<V>) -> Option<[f32; 4]> {
+        Some([0.0; 4])
+    }
+}

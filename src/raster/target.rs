@@ -1,0 +1,235 @@
+//! Render targets: an RGBA colour buffer (f32 while shading), a 32-bit float depth buffer with
+//! GL_DEPTH_COMPONENT32F semantics, and an 8-bit stencil buffer (docs/raster.md §Targets).
+//!
+//! Storage is tile-major: the target is cut into TILE×TILE squares, each stored contiguously,
+//! so that the binned rasterizer can hand every tile to one thread as a disjoint `&mut` slice
+//! (llvmpipe's determinism by ownership). Read-back converts to GL's linear, bottom-left-origin
+//! order (glReadPixels), and PNG output writes the top row first.
+
+use std::path::Path;
+
+/// Tile edge in pixels.
+pub const TILE: usize = 64;
+pub const TILE_PIXELS: usize = TILE * TILE;
+
+/// Which buffers a target has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Attachments {
+    pub color: bool,
+    pub depth: bool,
+    pub stencil: bool,
+}
+
+impl Attachments {
+    pub const ALL: Attachments = Attachments { color: true, depth: true, stencil: true };
+    pub const COLOR_DEPTH: Attachments = Attachments { color: true, depth: true, stencil: false };
+    pub const DEPTH: Attachments = Attachments { color: false, depth: true, stencil: false };
+    pub const STENCIL: Attachments = Attachments { color: false, depth: false, stencil: true };
+}
+
+/// The largest target edge accepted (GL_MAX_RENDERBUFFER_SIZE on current desktop GPUs).
+pub const MAX_SIZE: usize = 16384;
+
+/// A framebuffer. Pixel (x, y) has GL window coordinates: x to the right, y *up*, (0, 0) the
+/// bottom-left pixel, its centre at (0.5, 0.5).
+#[derive(Clone, Debug)]
+pub struct Framebuffer {
+    pub width: usize,
+    pub height: usize,
+    pub tiles_x: usize,
+    pub tiles_y: usize,
+    pub(crate) color: Vec<[f32; 4]>,
+    pub(crate) depth: Vec<f32>,
+    pub(crate) stencil: Vec<u8>,
+    pub attachments: Attachments,
+}
+
+/// Why a target cannot be made.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SizeError(pub String);
+
+impl std::fmt::Display for SizeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for SizeError {}
+
+impl Framebuffer {
+    /// A target cleared to colour 0, depth 1, stencil 0 (GL's initial clear values).
+    pub fn new(width: usize, height: usize, attachments: Attachments) -> Result<Framebuffer, SizeError> {
+        if width == 0 || height == 0 || width > MAX_SIZE || height > MAX_SIZE {
+            return Err(SizeError(format!("render target {width}×{height} is outside 1..={MAX_SIZE} on each side")));
+        }
+        let tiles_x = width.div_ceil(TILE);
+        let tiles_y = height.div_ceil(TILE);
+        let n = tiles_x * tiles_y * TILE_PIXELS;
+        Ok(Framebuffer {
+            width,
+            height,
+            tiles_x,
+            tiles_y,
+            color: if attachments.color { vec![[0.0; 4]; n] } else { vec![] },
+            depth: if attachments.depth { vec![1.0; n] } else { vec![] },
+            stencil: if attachments.stencil { vec![0; n] } else { vec![] },
+            attachments,
+        })
+    }
+
+    /// The storage index of pixel (x, y).
+    #[inline]
+    pub fn index(&self, x: usize, y: usize) -> usize {
+        let (tx, ty) = (x / TILE, y / TILE);
+        (ty * self.tiles_x + tx) * TILE_PIXELS + (y % TILE) * TILE + (x % TILE)
+    }
+
+    pub fn clear_color(&mut self, c: [f32; 4]) {
+        self.color.iter_mut().for_each(|p| *p = c);
+    }
+
+    /// glClearDepth: the value is clamped to [0, 1] as GL does.
+    pub fn clear_depth(&mut self, d: f32) {
+        let d = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
+        self.depth.iter_mut().for_each(|p| *p = d);
+    }
+
+    pub fn clear_stencil(&mut self, s: u8) {
+        self.stencil.iter_mut().for_each(|p| *p = s);
+    }
+
+    pub fn color_at(&self, x: usize, y: usize) -> [f32; 4] {
+        self.color[self.index(x, y)]
+    }
+
+    pub fn depth_at(&self, x: usize, y: usize) -> f32 {
+        self.depth[self.index(x, y)]
+    }
+
+    pub fn stencil_at(&self, x: usize, y: usize) -> u8 {
+        self.stencil[self.index(x, y)]
+    }
+
+    /// glReadPixels of the colour buffer as floats: rows bottom to top.
+    pub fn read_color(&self) -> Vec<[f32; 4]> {
+        self.linear(&self.color)
+    }
+
+    /// glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE): each channel by GL's unorm rule
+    /// round(clamp(c, 0, 1)·255), ties to even; NaN reads as 0. Rows bottom to top.
+    pub fn read_rgba8(&self) -> Vec<[u8; 4]> {
+        self.read_color().iter().map(|p| p.map(unorm8)).collect()
+    }
+
+    /// glReadPixels(GL_DEPTH_COMPONENT, GL_FLOAT), rows bottom to top.
+    pub fn read_depth(&self) -> Vec<f32> {
+        self.linear(&self.depth)
+    }
+
+    /// glReadPixels(GL_STENCIL_INDEX, GL_UNSIGNED_BYTE), rows bottom to top.
+    pub fn read_stencil(&self) -> Vec<u8> {
+        self.linear(&self.stencil)
+    }
+
+    fn linear<T: Copy>(&self, buf: &[T]) -> Vec<T> {
+        let mut out = Vec::with_capacity(self.width * self.height);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                out.push(buf[self.index(x, y)]);
+            }
+        }
+        out
+    }
+
+    /// The colour buffer as an 8-bit image, top row first (as PNG stores it).
+    pub fn to_image(&self) -> image::RgbaImage {
+        let px = self.read_rgba8();
+        let mut img = image::RgbaImage::new(self.width as u32, self.height as u32);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                img.put_pixel(x as u32, (self.height - 1 - y) as u32, image::Rgba(px[y * self.width + x]));
+            }
+        }
+        img
+    }
+
+    /// Writes the colour buffer as PNG, atomically (temp file + rename).
+    pub fn save_png(&self, path: &Path) -> Result<(), String> {
+        crate::io::write_png_atomic(&self.to_image(), path)
+    }
+
+    /// Disjoint per-tile views for the rasterizer.
+    pub(crate) fn tiles_mut(&mut self) -> Vec<TileMut<'_>> {
+        let ntiles = self.tiles_x * self.tiles_y;
+        let mut color = split_chunks(&mut self.color, ntiles);
+        let mut depth = split_chunks(&mut self.depth, ntiles);
+        let mut stencil = split_chunks(&mut self.stencil, ntiles);
+        let mut out = Vec::with_capacity(ntiles);
+        for t in (0..ntiles).rev() {
+            out.push(TileMut {
+                tx: t % self.tiles_x,
+                ty: t / self.tiles_x,
+                color: color.pop().flatten(),
+                depth: depth.pop().flatten(),
+                stencil: stencil.pop().flatten(),
+            });
+        }
+        out.reverse();
+        out
+    }
+}
+
+fn split_chunks<T>(buf: &mut [T], ntiles: usize) -> Vec<Option<&mut [T]>> {
+    if buf.is_empty() { (0..ntiles).map(|_| None).collect() } else { buf.chunks_mut(TILE_PIXELS).map(Some).collect() }
+}
+
+/// One tile's buffers, owned by one thread while a draw runs.
+pub(crate) struct TileMut<'a> {
+    pub tx: usize,
+    pub ty: usize,
+    pub color: Option<&'a mut [[f32; 4]]>,
+    pub depth: Option<&'a mut [f32]>,
+    pub stencil: Option<&'a mut [u8]>,
+}
+
+/// GL's unorm conversion to 8 bits.
+#[inline]
+pub fn unorm8(c: f32) -> u8 {
+    if c.is_nan() {
+        return 0;
+    }
+    (c.clamp(0.0, 1.0) * 255.0).round_ties_even() as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unorm_rule() {
+        assert_eq!(unorm8(0.0), 0);
+        assert_eq!(unorm8(1.0), 255);
+        assert_eq!(unorm8(2.0), 255);
+        assert_eq!(unorm8(-1.0), 0);
+        assert_eq!(unorm8(f32::NAN), 0);
+        assert_eq!(unorm8(0.5), 128); // 127.5 ties to even
+        assert_eq!(unorm8(1.5 / 255.0), 2);
+        assert_eq!(unorm8(0.5 / 255.0), 0);
+    }
+
+    #[test]
+    fn absurd_sizes_are_errors() {
+        assert!(Framebuffer::new(0, 10, Attachments::ALL).is_err());
+        assert!(Framebuffer::new(100_000, 10, Attachments::ALL).is_err());
+        assert!(Framebuffer::new(1, 1, Attachments::ALL).is_ok());
+    }
+
+    #[test]
+    fn readback_is_bottom_up_and_png_top_down() {
+        let mut fb = Framebuffer::new(70, 3, Attachments::COLOR_DEPTH).unwrap();
+        let i = fb.index(69, 0);
+        fb.color[i] = [1.0, 0.0, 0.0, 1.0];
+        assert_eq!(fb.read_rgba8()[69], [255, 0, 0, 255]);
+        let img = fb.to_image();
+        assert_eq!(img.get_pixel(69, 2).0, [255, 0, 0, 255]);
+    }
+}

@@ -1,0 +1,391 @@
+//! 2D textures and samplers (GL 4.6 §8.14): RGBA8 and R32F formats with box-filtered mipmaps;
+//! REPEAT and CLAMP_TO_EDGE; NEAREST, LINEAR and LINEAR_MIPMAP_LINEAR with the level of detail
+//! from the quad's derivatives; and depth-compare sampling for shadow maps (sampler2DShadow,
+//! shadow2DProj), NEAREST or LINEAR (percentage-closer filtering).
+//!
+//! Choices GL leaves open, fixed here (docs/raster.md §Textures):
+//! - Bilinear weights use 8 fractional bits, as GPU texture units do: α = ⌊frac·256⌋/256. The
+//!   same for colour filtering and for PCF, so PCF results are multiples of 1/65536.
+//! - λ = log2 ρ with ρ = max(‖∂(u,v)/∂x‖, ‖∂(u,v)/∂y‖) in texels (GL's formula, no
+//!   approximation); magnification when λ ≤ 0.
+//! - Mipmaps: level k+1 has size max(1, ⌊size/2⌋) and each texel is the mean of the 2×2 texels
+//!   below it (indices clamped), so for odd sizes the last row/column of the finer level is not
+//!   used. RGBA8 levels are rounded back to 8 bits, as glGenerateMipmap stores them.
+//! - Shadow lookups with q = 0 or non-finite coordinates return 1 (unshadowed).
+
+use super::state::CompareFunc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Rgba8,
+    R32F,
+}
+
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub width: usize,
+    pub height: usize,
+    /// Row 0 is t = 0 (GL's bottom row), texels as floats (RGBA8 as c/255).
+    pub texels: Vec<[f32; 4]>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub format: Format,
+    pub levels: Vec<Level>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrap {
+    Repeat,
+    ClampToEdge,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Filter {
+    Nearest,
+    Linear,
+    /// Minification only: trilinear.
+    LinearMipmapLinear,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sampler {
+    pub wrap_s: Wrap,
+    pub wrap_t: Wrap,
+    pub min: Filter,
+    /// Nearest or Linear.
+    pub mag: Filter,
+    /// GL_TEXTURE_COMPARE_MODE = COMPARE_REF_TO_TEXTURE with this function (LEQUAL for shadows).
+    pub compare: Option<CompareFunc>,
+}
+
+impl Sampler {
+    pub const LINEAR_REPEAT: Sampler = Sampler {
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        min: Filter::LinearMipmapLinear,
+        mag: Filter::Linear,
+        compare: None,
+    };
+    /// The shadow sampler: clamp, LEQUAL compare, NEAREST (hard) or LINEAR (PCF).
+    pub fn shadow(filter: Filter) -> Sampler {
+        Sampler {
+            wrap_s: Wrap::ClampToEdge,
+            wrap_t: Wrap::ClampToEdge,
+            min: filter,
+            mag: filter,
+            compare: Some(CompareFunc::LessEqual),
+        }
+    }
+}
+
+const FRAC_BITS: u32 = 8;
+
+#[inline]
+fn quantize_weight(a: f32) -> f32 {
+    let s = (1u32 << FRAC_BITS) as f32;
+    (a * s).floor() / s
+}
+
+#[inline]
+fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
+    match wrap {
+        Wrap::Repeat => i.rem_euclid(n as i64) as usize,
+        Wrap::ClampToEdge => i.clamp(0, n as i64 - 1) as usize,
+    }
+}
+
+/// A float texture coordinate scaled to texels, made safe for integer conversion.
+#[inline]
+fn scaled(u: f32, n: usize) -> f64 {
+    let v = u as f64 * n as f64;
+    if v.is_nan() { 0.0 } else { v.clamp(-1.0e15, 1.0e15) }
+}
+
+impl Level {
+    #[inline]
+    fn texel(&self, i: usize, j: usize) -> [f32; 4] {
+        self.texels[j * self.width + i]
+    }
+
+    fn nearest(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
+        let i = wrap_index(scaled(uv[0], self.width).floor() as i64, self.width, s.wrap_s);
+        let j = wrap_index(scaled(uv[1], self.height).floor() as i64, self.height, s.wrap_t);
+        self.texel(i, j)
+    }
+
+    /// The four texels and 8-bit weights of a bilinear footprint.
+    fn footprint(&self, uv: [f32; 2], s: &Sampler) -> ([(usize, usize); 4], f32, f32) {
+        let x = scaled(uv[0], self.width) - 0.5;
+        let y = scaled(uv[1], self.height) - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let a = quantize_weight((x - x0) as f32);
+        let b = quantize_weight((y - y0) as f32);
+        let (i0, j0) = (x0 as i64, y0 as i64);
+        let i = [wrap_index(i0, self.width, s.wrap_s), wrap_index(i0 + 1, self.width, s.wrap_s)];
+        let j = [wrap_index(j0, self.height, s.wrap_t), wrap_index(j0 + 1, self.height, s.wrap_t)];
+        ([(i[0], j[0]), (i[1], j[0]), (i[0], j[1]), (i[1], j[1])], a, b)
+    }
+
+    fn linear(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
+        let (t, a, b) = self.footprint(uv, s);
+        let c: Vec<[f32; 4]> = t.iter().map(|&(i, j)| self.texel(i, j)).collect();
+        let mut out = [0.0; 4];
+        for k in 0..4 {
+            let bottom = c[0][k] * (1.0 - a) + c[1][k] * a;
+            let top = c[2][k] * (1.0 - a) + c[3][k] * a;
+            out[k] = bottom * (1.0 - b) + top * b;
+        }
+        out
+    }
+}
+
+impl Texture {
+    /// A texture from RGBA8 texels, row 0 at t = 0 (bottom). `mipmaps` builds the full chain.
+    pub fn rgba8(width: usize, height: usize, texels: &[[u8; 4]], mipmaps: bool) -> Result<Texture, String> {
+        check_size(width, height, texels.len())?;
+        let base = Level { width, height, texels: texels.iter().map(|p| p.map(|c| c as f32 / 255.0)).collect() };
+        Ok(Texture::with_chain(Format::Rgba8, base, mipmaps))
+    }
+
+    /// A single-channel float texture (the red channel; g = b = 0, a = 1 as GL's R32F reads).
+    pub fn r32f(width: usize, height: usize, texels: &[f32], mipmaps: bool) -> Result<Texture, String> {
+        check_size(width, height, texels.len())?;
+        let base = Level { width, height, texels: texels.iter().map(|&r| [r, 0.0, 0.0, 1.0]).collect() };
+        Ok(Texture::with_chain(Format::R32F, base, mipmaps))
+    }
+
+    /// An image file as an RGBA8 texture (the file's top row becomes t = 1).
+    pub fn load_rgba8(path: &std::path::Path, mipmaps: bool) -> Result<Texture, String> {
+        let img = image::open(path).map_err(|e| format!("{}: cannot read texture: {e}", path.display()))?.to_rgba8();
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let mut texels = Vec::with_capacity(w * h);
+        for j in (0..h).rev() {
+            for i in 0..w {
+                texels.push(img.get_pixel(i as u32, j as u32).0);
+            }
+        }
+        Texture::rgba8(w, h, &texels, mipmaps).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    fn with_chain(format: Format, base: Level, mipmaps: bool) -> Texture {
+        let mut levels = vec![base];
+        loop {
+            let prev = levels.last().expect("base level");
+            if !mipmaps || (prev.width == 1 && prev.height == 1) {
+                break;
+            }
+            let (w, h) = ((prev.width / 2).max(1), (prev.height / 2).max(1));
+            let mut texels = Vec::with_capacity(w * h);
+            for j in 0..h {
+                for i in 0..w {
+                    let (i0, i1) = ((2 * i).min(prev.width - 1), (2 * i + 1).min(prev.width - 1));
+                    let (j0, j1) = ((2 * j).min(prev.height - 1), (2 * j + 1).min(prev.height - 1));
+                    let mut c = [0.0f32; 4];
+                    for k in 0..4 {
+                        let s = prev.texel(i0, j0)[k]
+                            + prev.texel(i1, j0)[k]
+                            + prev.texel(i0, j1)[k]
+                            + prev.texel(i1, j1)[k];
+                        c[k] = s * 0.25;
+                        if format == Format::Rgba8 {
+                            c[k] = super::target::unorm8(c[k]) as f32 / 255.0;
+                        }
+                    }
+                    texels.push(c);
+                }
+            }
+            levels.push(Level { width: w, height: h, texels });
+        }
+        Texture { format, levels }
+    }
+
+    pub fn width(&self) -> usize {
+        self.levels[0].width
+    }
+
+    pub fn height(&self) -> usize {
+        self.levels[0].height
+    }
+
+    /// The level of detail λ for the given derivatives of (u, v).
+    pub fn lod(&self, duv_dx: [f32; 2], duv_dy: [f32; 2]) -> f32 {
+        let (w, h) = (self.width() as f32, self.height() as f32);
+        let rx = ((duv_dx[0] * w).powi(2) + (duv_dx[1] * h).powi(2)).sqrt();
+        let ry = ((duv_dy[0] * w).powi(2) + (duv_dy[1] * h).powi(2)).sqrt();
+        let rho = rx.max(ry);
+        if rho > 0.0 { libm::log2f(rho) } else { f32::NEG_INFINITY }
+    }
+
+    /// texture2D / textureGrad: samples at `uv` with the given derivatives.
+    pub fn sample(&self, s: &Sampler, uv: [f32; 2], duv_dx: [f32; 2], duv_dy: [f32; 2]) -> [f32; 4] {
+        let lambda = self.lod(duv_dx, duv_dy);
+        self.sample_lod(s, uv, lambda)
+    }
+
+    /// textureLod: samples at an explicit λ.
+    pub fn sample_lod(&self, s: &Sampler, uv: [f32; 2], lambda: f32) -> [f32; 4] {
+        let base = &self.levels[0];
+        if !(lambda > 0.0) {
+            return match s.mag {
+                Filter::Nearest => base.nearest(uv, s),
+                _ => base.linear(uv, s),
+            };
+        }
+        match s.min {
+            Filter::Nearest => base.nearest(uv, s),
+            Filter::Linear => base.linear(uv, s),
+            Filter::LinearMipmapLinear => {
+                let top = (self.levels.len() - 1) as f32;
+                let d = lambda.min(top);
+                let l0 = d.floor() as usize;
+                let l1 = (l0 + 1).min(self.levels.len() - 1);
+                let f = d - d.floor();
+                let a = self.levels[l0].linear(uv, s);
+                if l1 == l0 || f == 0.0 {
+                    return a;
+                }
+                let b = self.levels[l1].linear(uv, s);
+                let mut out = [0.0; 4];
+                for k in 0..4 {
+                    out[k] = a[k] * (1.0 - f) + b[k] * f;
+                }
+                out
+            }
+        }
+    }
+
+    /// shadow2DProj: compares clamp(r/q, 0, 1) with the stored depth at (s/q, t/q) using the
+    /// sampler's compare function (level 0); NEAREST gives 0 or 1, LINEAR weights the four
+    /// comparison results bilinearly (PCF) with 8-bit weights.
+    pub fn shadow_proj(&self, s: &Sampler, stpq: [f32; 4]) -> f32 {
+        let q = stpq[3];
+        if q == 0.0 || !stpq.iter().all(|c| c.is_finite()) {
+            return 1.0;
+        }
+        let uv = [stpq[0] / q, stpq[1] / q];
+        let reference = (stpq[2] / q).clamp(0.0, 1.0);
+        let func = s.compare.unwrap_or(CompareFunc::LessEqual);
+        let base = &self.levels[0];
+        let pass = |i: usize, j: usize| if func.test(reference, base.texel(i, j)[0]) { 1.0 } else { 0.0 };
+        match s.mag {
+            Filter::Nearest => {
+                let i = wrap_index(scaled(uv[0], base.width).floor() as i64, base.width, s.wrap_s);
+                let j = wrap_index(scaled(uv[1], base.height).floor() as i64, base.height, s.wrap_t);
+                pass(i, j)
+            }
+            _ => {
+                let (t, a, b) = base.footprint(uv, s);
+                let c: Vec<f32> = t.iter().map(|&(i, j)| pass(i, j)).collect();
+                let bottom = c[0] * (1.0 - a) + c[1] * a;
+                let top = c[2] * (1.0 - a) + c[3] * a;
+                bottom * (1.0 - b) + top * b
+            }
+        }
+    }
+}
+
+fn check_size(width: usize, height: usize, n: usize) -> Result<(), String> {
+    if width == 0 || height == 0 || width > super::target::MAX_SIZE || height > super::target::MAX_SIZE {
+        return Err(format!("texture size {width}×{height} is outside 1..={}", super::target::MAX_SIZE));
+    }
+    if n != width * height {
+        return Err(format!("texture {width}×{height} needs {} texels, got {n}", width * height));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checker() -> Texture {
+        // 4×2: texel (i, j) red = i·64, green = j·255.
+        let t: Vec<[u8; 4]> = (0..8).map(|k| [((k % 4) * 64) as u8, ((k / 4) * 255) as u8, 0, 255]).collect();
+        Texture::rgba8(4, 2, &t, true).unwrap()
+    }
+
+    #[test]
+    fn nearest_and_wrap() {
+        let t = checker();
+        let s = Sampler { min: Filter::Nearest, mag: Filter::Nearest, ..Sampler::LINEAR_REPEAT };
+        assert_eq!(t.sample_lod(&s, [0.30, 0.2], -1.0)[0], 64.0 / 255.0);
+        assert_eq!(t.sample_lod(&s, [1.30, 0.2], -1.0)[0], 64.0 / 255.0); // REPEAT
+        let c = Sampler { wrap_s: Wrap::ClampToEdge, ..s };
+        assert_eq!(t.sample_lod(&c, [1.30, 0.2], -1.0)[0], 192.0 / 255.0);
+        assert_eq!(t.sample_lod(&c, [-5.0, 0.2], -1.0)[0], 0.0);
+        assert_eq!(t.sample_lod(&s, [0.1, 0.9], -1.0)[1], 1.0);
+    }
+
+    #[test]
+    fn bilinear_by_hand() {
+        let t = checker();
+        let s = Sampler { wrap_s: Wrap::ClampToEdge, wrap_t: Wrap::ClampToEdge, ..Sampler::LINEAR_REPEAT };
+        // u = 0.25 is texel coordinate 1.0 → between texels 0 and 1 at α = 0.5.
+        let c = t.sample_lod(&s, [0.25, 0.25], -1.0);
+        assert!((c[0] - 32.0 / 255.0).abs() < 1e-7, "{c:?}");
+        // v = 0.5 → texel y 0.5, between rows 0 and 1 at β = 0.5.
+        let c = t.sample_lod(&s, [0.125, 0.5], -1.0);
+        assert!((c[1] - 0.5).abs() < 1e-7, "{c:?}");
+        // Weights are 8-bit: α = 0.3 becomes 76/256.
+        let u = (0.5 + 0.3) / 4.0;
+        let c = t.sample_lod(&s, [u, 0.25], -1.0);
+        let a = 76.0 / 256.0;
+        assert!((c[0] - a * 64.0 / 255.0).abs() < 1e-7, "{c:?}");
+    }
+
+    #[test]
+    fn mip_chain_and_lod() {
+        let t = checker();
+        assert_eq!(t.levels.len(), 3); // 4×2, 2×1, 1×1
+        assert_eq!((t.levels[1].width, t.levels[1].height), (2, 1));
+        // Level 1 texel 0 = mean of (0, 64, 0, 64) reds = 32, of (0, 0, 255, 255) greens = 127.5 → 128.
+        let l1 = t.levels[1].texels[0];
+        assert_eq!(l1[0], 32.0 / 255.0);
+        assert_eq!(l1[1], 128.0 / 255.0);
+        // ρ = 2 texels per pixel → λ = 1.
+        assert!((t.lod([0.5, 0.0], [0.0, 0.0]) - 1.0).abs() < 1e-6);
+        assert!((t.lod([0.0, 0.0], [0.0, 2.0]) - 2.0).abs() < 1e-6);
+        // Trilinear at λ = 0.5 is the mean of levels 0 and 1 (bilinear each).
+        let s = Sampler { wrap_s: Wrap::ClampToEdge, wrap_t: Wrap::ClampToEdge, ..Sampler::LINEAR_REPEAT };
+        let uv = [0.25, 0.5];
+        let a = t.levels[0].linear(uv, &s);
+        let b = t.levels[1].linear(uv, &s);
+        let c = t.sample_lod(&s, uv, 0.5);
+        for k in 0..4 {
+            assert!((c[k] - 0.5 * (a[k] + b[k])).abs() < 1e-6);
+        }
+        // Beyond the last level, the last level.
+        assert_eq!(t.sample_lod(&s, uv, 10.0), t.levels[2].texels[0]);
+    }
+
+    #[test]
+    fn shadow_compare() {
+        // Depths 0.2 | 0.8 side by side.
+        let t = Texture::r32f(2, 1, &[0.2, 0.8], false).unwrap();
+        let n = Sampler::shadow(Filter::Nearest);
+        assert_eq!(t.shadow_proj(&n, [0.25, 0.5, 0.5, 1.0]), 0.0); // 0.5 > 0.2: shadowed
+        assert_eq!(t.shadow_proj(&n, [0.75, 0.5, 0.5, 1.0]), 1.0); // 0.5 ≤ 0.8: lit
+        assert_eq!(t.shadow_proj(&n, [1.5, 1.0, 1.0, 2.0]), 1.0); // divided by q
+        assert_eq!(t.shadow_proj(&n, [0.25, 0.5, 0.2, 1.0]), 1.0); // LEQUAL: equal is lit
+        assert_eq!(t.shadow_proj(&n, [0.25, 0.5, -3.0, 1.0]), 1.0); // reference clamped to 0
+        let l = Sampler::shadow(Filter::Linear);
+        // Centre between the texels: half lit.
+        assert_eq!(t.shadow_proj(&l, [0.5, 0.5, 0.5, 1.0]), 0.5);
+        // At s = 0.6: x = 0.7 → α = ⌊0.7·256⌋/256 = 179/256 of the lit texel.
+        assert_eq!(t.shadow_proj(&l, [0.6, 0.5, 0.5, 1.0]), 179.0 / 256.0);
+        assert_eq!(t.shadow_proj(&l, [0.6, 0.5, 0.5, 0.0]), 1.0);
+    }
+
+    #[test]
+    fn bad_sizes() {
+        assert!(Texture::rgba8(2, 2, &[[0; 4]; 3], false).is_err());
+        assert!(Texture::r32f(0, 2, &[], false).is_err());
+        assert!(
+            Texture::load_rgba8(std::path::Path::new("/nonexistent/t.png"), false)
+                .unwrap_err()
+                .contains("/nonexistent/t.png")
+        );
+    }
+}
