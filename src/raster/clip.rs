@@ -6,6 +6,8 @@
 //! sharing an edge that crosses a plane then compute the same new vertex bit for bit, so the
 //! clipped edge stays shared and the pair stays watertight.
 
+use crate::sh::dd::Dd;
+
 /// A vertex in clip space with its varyings, in f64.
 #[derive(Clone, Copy, Debug)]
 pub struct ClipVert<const V: usize> {
@@ -49,17 +51,32 @@ pub struct Poly<const V: usize> {
     pub n: usize,
 }
 
+/// The plane distance in double-double: the exact sum or difference of two f64.
+#[inline]
+fn plane_dist_dd(p: &[f64; 4], plane: usize) -> Dd {
+    let c = p[plane / 2];
+    if plane % 2 == 0 { Dd::sum(p[3], c) } else { Dd::sum(p[3], -c) }
+}
+
+/// The intersection of segment inside→outside with `plane`. The parameter and the position
+/// are computed in double-double: with clip coordinates of 1e20 the f64 parameter alone would
+/// be off by 1e-17 and the point by whole units. The coordinate the plane fixes is then set
+/// exactly on it (x = ±w, …), so clipped edges land exactly on the viewport's boundary.
 #[inline]
 fn lerp_from_inside<const V: usize>(inside: &ClipVert<V>, outside: &ClipVert<V>, plane: usize) -> ClipVert<V> {
-    let di = plane_dist(&inside.pos, plane);
-    let dout = plane_dist(&outside.pos, plane);
-    let t = di / (di - dout);
+    let di = plane_dist_dd(&inside.pos, plane);
+    let dout = plane_dist_dd(&outside.pos, plane);
+    let t = di.div(di - dout);
     let mut r = *inside;
     for k in 0..4 {
-        r.pos[k] = inside.pos[k] + t * (outside.pos[k] - inside.pos[k]);
+        let d = Dd::sum(outside.pos[k], -inside.pos[k]);
+        r.pos[k] = (Dd::from(inside.pos[k]) + t * d).to_f64();
     }
+    let c = plane / 2;
+    r.pos[c] = if plane % 2 == 0 { -r.pos[3] } else { r.pos[3] };
+    let tf = t.to_f64();
     for k in 0..V {
-        r.var[k] = inside.var[k] + t * (outside.var[k] - inside.var[k]);
+        r.var[k] = inside.var[k] + tf * (outside.var[k] - inside.var[k]);
     }
     r
 }

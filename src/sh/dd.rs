@@ -1,5 +1,5 @@
 //! Double-double arithmetic (a value hi + lo with |lo| ≤ ulp(hi)/2, about 106 bits), used by
-//! the general Legendre recurrence of basis.rs.
+//! the general Legendre recurrence of basis.rs and by the clipper's intersections.
 //!
 //! Why: at the poles the three-term recurrence has a double characteristic root, so every
 //! rounding error — in the coefficients √((4l²−1)/(l²−m²)) as much as in the arithmetic — is
@@ -79,6 +79,23 @@ impl Dd {
         quick_two_sum(q1, r / b)
     }
 
+    /// The exact sum a + b.
+    #[inline]
+    pub fn sum(a: f64, b: f64) -> Dd {
+        two_sum(a, b)
+    }
+
+    /// self / b, to double-double precision (three correction steps of long division).
+    #[inline]
+    pub fn div(self, b: Dd) -> Dd {
+        let q1 = self.hi / b.hi;
+        let r = self - b.mul_f64(q1);
+        let q2 = r.hi / b.hi;
+        let r = r - b.mul_f64(q2);
+        let q3 = r.hi / b.hi;
+        quick_two_sum(q1, q2) + Dd::from(q3)
+    }
+
     /// √self for self ≥ 0 (one Newton step from the f64 root).
     #[inline]
     pub fn sqrt(self) -> Dd {
@@ -137,6 +154,9 @@ mod tests {
         // r² − 2 should vanish to ~1e-32.
         let e = r * r - Dd::from(2.0);
         assert!(e.to_f64().abs() < 1e-30, "{e:?}");
+        let q = Dd::from(1.0).div(Dd::from(3.0));
+        let e = q.mul_f64(3.0) - Dd::from(1.0);
+        assert!(e.to_f64().abs() < 1e-31, "{e:?}");
         let third = Dd::div_f64(1.0, 3.0);
         let back = third.mul_f64(3.0) - Dd::from(1.0);
         assert!(back.to_f64().abs() < 1e-31);

@@ -1,0 +1,90 @@
+//! Shared helpers for the rasterizer tests: shaders that take window coordinates directly.
+#![allow(dead_code)]
+
+use prtref::raster::*;
+
+/// Vertex = (window x, window y, window z in [0, 1], attribute); clip = NDC with w = 1.
+pub struct WinVs {
+    pub w: f32,
+    pub h: f32,
+}
+
+impl VertexShader<1> for WinVs {
+    type Vertex = [f32; 4];
+    fn shade(&self, v: &[f32; 4]) -> VsOut<1> {
+        VsOut {
+            position: [2.0 * v[0] / self.w - 1.0, 2.0 * v[1] / self.h - 1.0, 2.0 * v[2] - 1.0, 1.0],
+            varyings: [v[3]],
+        }
+    }
+}
+
+/// Writes (attribute, 0, 0, 1).
+pub struct AttrFs;
+
+impl FragmentShader<1> for AttrFs {
+    fn shade(&self, f: &Fragment<1>) -> Option<[f32; 4]> {
+        Some([f.varyings[0], 0.0, 0.0, 1.0])
+    }
+}
+
+/// The same, declared as possibly discarding (it never does): forces late depth/stencil.
+pub struct AttrFsLate;
+
+impl FragmentShader<1> for AttrFsLate {
+    const DISCARDS: bool = true;
+    fn shade(&self, f: &Fragment<1>) -> Option<[f32; 4]> {
+        Some([f.varyings[0], 0.0, 0.0, 1.0])
+    }
+}
+
+/// Vertex = clip position + attribute, passed through.
+pub struct ClipVs;
+
+impl VertexShader<1> for ClipVs {
+    type Vertex = ([f32; 4], f32);
+    fn shade(&self, v: &([f32; 4], f32)) -> VsOut<1> {
+        VsOut { position: v.0, varyings: [v.1] }
+    }
+}
+
+pub fn incr_state(w: usize, h: usize) -> RasterState {
+    RasterState::new(w, h).with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() })
+}
+
+/// Draws window-space triangles with stencil INCR and returns the stencil image.
+pub fn stencil_count(w: usize, h: usize, verts: &[[f32; 4]], idx: &[u32]) -> Vec<u8> {
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    draw(
+        &mut fb,
+        &incr_state(w, h),
+        &WinVs { w: w as f32, h: h as f32 },
+        &NoColor,
+        verts,
+        idx,
+        Topology::Triangles,
+        Exec::Parallel,
+    )
+    .unwrap();
+    fb.read_stencil()
+}
+
+/// A small deterministic PRNG for test geometry (SplitMix64).
+pub struct TestRng(pub u64);
+
+impl TestRng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    pub fn f(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+}

@@ -1,0 +1,565 @@
+//! The rasterizer against its rules (docs/raster.md): watertightness, invariance, clipping,
+//! perspective-correct interpolation, depth, per-fragment operations, lines, determinism.
+
+mod common;
+
+use common::*;
+use proptest::prelude::*;
+use prtref::raster::*;
+
+/// A grid of (n+1)² vertices over [x0, x1]×[y0, y1] with jittered interior vertices (some put
+/// exactly on pixel centres), as 2n² triangles of alternating winding.
+fn grid(n: usize, rect: [f32; 4], rng: &mut TestRng) -> (Vec<[f32; 4]>, Vec<u32>) {
+    let mut v = vec![];
+    for j in 0..=n {
+        for i in 0..=n {
+            let mut x = rect[0] + (rect[2] - rect[0]) * i as f32 / n as f32;
+            let mut y = rect[1] + (rect[3] - rect[1]) * j as f32 / n as f32;
+            if i > 0 && i < n && j > 0 && j < n {
+                let cell = (rect[2] - rect[0]) / n as f32;
+                // Jitter and snapping stay within 0.15 cell, so no triangle folds over.
+                x += (rng.f() - 0.5) * 0.3 * cell;
+                y += (rng.f() - 0.5) * 0.3 * cell;
+                let (sx, sy) = (x.floor() + 0.5, y.floor() + 0.5);
+                let base = (
+                    rect[0] + (rect[2] - rect[0]) * i as f32 / n as f32,
+                    rect[1] + (rect[3] - rect[1]) * j as f32 / n as f32,
+                );
+                if rng.next() % 3 == 0 && (sx - base.0).abs() < 0.15 * cell && (sy - base.1).abs() < 0.15 * cell {
+                    (x, y) = (sx, sy);
+                }
+            }
+            v.push([x, y, 0.5, 0.0]);
+        }
+    }
+    let mut idx = vec![];
+    let k = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    for j in 0..n {
+        for i in 0..n {
+            if (i + j) % 2 == 0 {
+                idx.extend([k(i, j), k(i + 1, j), k(i + 1, j + 1), k(i, j), k(i + 1, j + 1), k(i, j + 1)]);
+            } else {
+                idx.extend([k(i, j), k(i + 1, j + 1), k(i + 1, j), k(i, j), k(i, j + 1), k(i + 1, j + 1)]);
+            }
+        }
+    }
+    (v, idx)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Every pixel centre strictly inside a gridded rectangle is covered exactly once; none
+    /// anywhere twice.
+    #[test]
+    fn grids_are_watertight(seed in any::<u64>(), n in 2usize..9, x0 in 1.0f32..10.0, y0 in 1.0f32..10.0, sx in 10.0f32..50.0, sy in 10.0f32..50.0) {
+        let (w, h) = (64, 64);
+        let rect = [x0, y0, x0 + sx, y0 + sy];
+        let (v, idx) = grid(n, rect, &mut TestRng(seed));
+        let s = stencil_count(w, h, &v, &idx);
+        for y in 0..h {
+            for x in 0..w {
+                let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
+                let c = s[y * w + x];
+                prop_assert!(c <= 1, "pixel ({x}, {y}) covered {c} times");
+                let inside = cx > rect[0] + 1e-3 && cx < rect[2] - 1e-3 && cy > rect[1] + 1e-3 && cy < rect[3] - 1e-3;
+                if inside { prop_assert_eq!(c, 1, "pixel ({}, {}) inside but not covered", x, y); }
+            }
+        }
+    }
+
+    /// Fans around a centre (star polygons, spokes possibly through pixel centres).
+    #[test]
+    fn fans_are_watertight(seed in any::<u64>(), spokes in 3usize..24, cx in 20.0f32..44.0, cy in 20.0f32..44.0) {
+        let (w, h) = (64, 64);
+        let mut rng = TestRng(seed);
+        let mut v = vec![[cx, cy, 0.5, 0.0]];
+        let mut ring = vec![];
+        for k in 0..spokes {
+            let a = 2.0 * std::f32::consts::PI * (k as f32 + 0.3 * rng.f()) / spokes as f32;
+            let r = 8.0 + 10.0 * rng.f();
+            let mut p = [cx + r * a.cos(), cy + r * a.sin()];
+            if rng.next() % 4 == 0 { p = [p[0].floor() + 0.5, p[1].floor() + 0.5]; }
+            ring.push(p);
+            v.push([p[0], p[1], 0.5, 0.0]);
+        }
+        let mut idx = vec![];
+        for k in 0..spokes {
+            idx.extend([0, 1 + k as u32, 1 + ((k + 1) % spokes) as u32]);
+        }
+        let s = stencil_count(w, h, &v, &idx);
+        // Inside the star polygon (by the winding of its ring) and away from its boundary.
+        let inside = |px: f32, py: f32| {
+            let mut wind = 0i32;
+            let mut near = false;
+            for k in 0..spokes {
+                let (a, b) = (ring[k], ring[(k + 1) % spokes]);
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let t = (((px - a[0]) * ex + (py - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+                let (dx, dy) = (a[0] + t * ex - px, a[1] + t * ey - py);
+                if dx * dx + dy * dy < 1e-4 { near = true; }
+                if (a[1] <= py) != (b[1] <= py) {
+                    let xi = a[0] + (py - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+                    if xi > px { wind += 1; }
+                }
+            }
+            (wind % 2 == 1, near)
+        };
+        for y in 0..h {
+            for x in 0..w {
+                let c = s[y * w + x];
+                prop_assert!(c <= 1, "pixel ({x}, {y}) covered {c} times");
+                let (ins, near) = inside(x as f32 + 0.5, y as f32 + 0.5);
+                if ins && !near { prop_assert_eq!(c, 1, "pixel ({}, {}) inside, uncovered", x, y); }
+            }
+        }
+    }
+
+    /// Rotating a triangle's vertex order (and reversing it, with culling off) changes no byte.
+    #[test]
+    fn vertex_order_does_not_matter(seed in any::<u64>()) {
+        let (w, h) = (32, 32);
+        let mut rng = TestRng(seed);
+        let v: Vec<[f32; 4]> = (0..3).map(|_| [rng.f() * 32.0, rng.f() * 32.0, rng.f(), rng.f()]).collect();
+        let render = |idx: &[u32]| {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+            draw(&mut fb, &st, &WinVs { w: 32.0, h: 32.0 }, &AttrFs, &v, idx, Topology::Triangles, Exec::Serial).unwrap();
+            (fb.read_color(), fb.read_depth())
+        };
+        let a = render(&[0, 1, 2]);
+        for idx in [[1, 2, 0], [2, 0, 1], [0, 2, 1], [2, 1, 0], [1, 0, 2]] {
+            let b = render(&idx);
+            prop_assert!(a.0.iter().zip(&b.0).all(|(p, q)| p.map(f32::to_bits) == q.map(f32::to_bits)));
+            prop_assert!(a.1.iter().zip(&b.1).all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+    }
+
+    /// Translating the input by whole pixels translates the output exactly.
+    #[test]
+    fn whole_pixel_translation(seed in any::<u64>(), dx in 0i32..16, dy in 0i32..16) {
+        let (w, h) = (48, 48);
+        let mut rng = TestRng(seed);
+        let base: Vec<[f32; 4]> = (0..6).map(|_| [4.0 + rng.f() * 24.0, 4.0 + rng.f() * 24.0, rng.f(), rng.f()]).collect();
+        let moved: Vec<[f32; 4]> = base.iter().map(|p| [p[0] + dx as f32, p[1] + dy as f32, p[2], p[3]]).collect();
+        let render = |v: &[[f32; 4]]| {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+            draw(&mut fb, &st, &WinVs { w: 48.0, h: 48.0 }, &AttrFs, v, &[0, 1, 2, 3, 4, 5], Topology::Triangles, Exec::Serial).unwrap();
+            fb.read_rgba8()
+        };
+        let (a, b) = (render(&base), render(&moved));
+        for y in 0..(h - dy as usize) {
+            for x in 0..(w - dx as usize) {
+                prop_assert_eq!(a[y * w + x], b[(y + dy as usize) * w + x + dx as usize], "at ({}, {})", x, y);
+            }
+        }
+    }
+}
+
+#[test]
+fn top_left_rule_on_a_shared_diagonal() {
+    // A 4×4 square split along its diagonal, with pixel centres exactly on it.
+    let v = [[0.0, 0.0, 0.5, 0.0], [4.0, 0.0, 0.5, 0.0], [4.0, 4.0, 0.5, 0.0], [0.0, 4.0, 0.5, 0.0]];
+    let s = stencil_count(4, 4, &v.map(|p| [p[0] + 0.5, p[1] + 0.5, p[2], p[3]]), &[0, 1, 2, 0, 2, 3]);
+    // Square [0.5, 4.5]²: centres 0.5 (on the left and bottom edges) and 1.5..3.5 inside.
+    // Left edge is inclusive, bottom edge exclusive: row 0 empty, column 0 covered for rows 1..3.
+    let want = [0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1];
+    assert_eq!(s, want);
+}
+
+#[test]
+fn threads_give_identical_bytes() {
+    let (w, h) = (300, 200);
+    let mut rng = TestRng(42);
+    let v: Vec<[f32; 4]> = (0..3000).map(|_| [rng.f() * 300.0, rng.f() * 200.0, rng.f(), rng.f()]).collect();
+    let idx: Vec<u32> = (0..3000).collect();
+    let render = || {
+        let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+        let st = RasterState::new(w, h)
+            .with_depth(CompareFunc::LessEqual, true)
+            .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
+        draw(&mut fb, &st, &WinVs { w: 300.0, h: 200.0 }, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel)
+            .unwrap();
+        (fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>(), fb.read_stencil())
+    };
+    let one = in_pool(1, render);
+    for t in [2, 8] {
+        assert!(in_pool(t, render) == one, "{t} threads differ from 1");
+    }
+    // Serial execution runs the same per-tile code.
+    let serial = {
+        let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+        let st = RasterState::new(w, h)
+            .with_depth(CompareFunc::LessEqual, true)
+            .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
+        draw(&mut fb, &st, &WinVs { w: 300.0, h: 200.0 }, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial)
+            .unwrap();
+        (fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>(), fb.read_stencil())
+    };
+    assert!(serial == one);
+}
+
+#[test]
+fn early_and_late_tests_agree() {
+    let (w, h) = (80, 60);
+    let mut rng = TestRng(7);
+    let v: Vec<[f32; 4]> = (0..600).map(|_| [rng.f() * 80.0, rng.f() * 60.0, rng.f(), rng.f()]).collect();
+    let idx: Vec<u32> = (0..600).collect();
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true).with_stencil(StencilFace {
+        func: CompareFunc::Less,
+        reference: 1,
+        dppass: StencilOp::Incr,
+        dpfail: StencilOp::Invert,
+        ..Default::default()
+    });
+    let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+    let mut b = a.clone();
+    let vs = WinVs { w: 80.0, h: 60.0 };
+    draw(&mut a, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+    draw(&mut b, &st, &vs, &AttrFsLate, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+    assert_eq!(a.read_rgba8(), b.read_rgba8());
+    assert_eq!(a.read_stencil(), b.read_stencil());
+    assert_eq!(a.read_depth(), b.read_depth());
+}
+
+/// Eye space: camera at the origin looking down −z. The floor y = −1 is a triangle with a
+/// vertex behind the camera, so it crosses the near plane and has a w < 0 vertex.
+struct Persp {
+    m: [[f64; 4]; 4],
+}
+
+impl Persp {
+    fn new(fovy: f64, aspect: f64, n: f64, f: f64) -> Persp {
+        let t = 1.0 / (fovy / 2.0).tan();
+        Persp {
+            m: [
+                [t / aspect, 0.0, 0.0, 0.0],
+                [0.0, t, 0.0, 0.0],
+                [0.0, 0.0, (f + n) / (n - f), 2.0 * f * n / (n - f)],
+                [0.0, 0.0, -1.0, 0.0],
+            ],
+        }
+    }
+    fn clip(&self, p: [f64; 3]) -> [f32; 4] {
+        let mut c = [0f32; 4];
+        for i in 0..4 {
+            c[i] = (self.m[i][0] * p[0] + self.m[i][1] * p[1] + self.m[i][2] * p[2] + self.m[i][3]) as f32;
+        }
+        c
+    }
+}
+
+#[test]
+fn near_plane_clipping_interpolation_and_depth_are_analytic() {
+    let (w, h) = (96, 64);
+    let (fovy, n, f) = (1.0f64, 0.1, 100.0);
+    let aspect = w as f64 / h as f64;
+    let p = Persp::new(fovy, aspect, n, f);
+    let tri = [[-5.0, -1.0, 2.0], [5.0, -1.0, 2.0], [0.0, -1.0, -50.0]];
+    // Attribute: the eye-space x of the point (linear on the triangle, so perspective-correct
+    // interpolation must reproduce it exactly at every hit point).
+    let verts: Vec<([f32; 4], f32)> = tri.iter().map(|q| (p.clip(*q), q[0] as f32)).collect();
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+    draw(&mut fb, &st, &ClipVs, &AttrFsLate, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+    let color = fb.read_color();
+    let depth = fb.read_depth();
+    let t = (fovy / 2.0).tan();
+    // The analytic answer at a window point: ray through it, hit on y = −1, inside the triangle?
+    let hit = |wx: f64, wy: f64| -> Option<(f64, f64)> {
+        let (xn, yn) = (2.0 * wx / w as f64 - 1.0, 2.0 * wy / h as f64 - 1.0);
+        let d = [xn * t * aspect, yn * t, -1.0];
+        if d[1] >= 0.0 {
+            return None;
+        }
+        let s = -1.0 / d[1];
+        let q = [s * d[0], -1.0, s * d[2]];
+        if s < n || s > f {
+            return None;
+        }
+        let e = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (q[2] - a[2]) - (b[2] - a[2]) * (q[0] - a[0]);
+        let (e0, e1, e2) = (e(tri[0], tri[1]), e(tri[1], tri[2]), e(tri[2], tri[0]));
+        let inside = (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0);
+        inside.then_some((q[0], s))
+    };
+    let (mut checked, mut covered) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+            let want = hit(cx, cy);
+            // Skip pixels within 0.01 px of a boundary: their coverage is the tie rule's call.
+            let ambiguous = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)]
+                .iter()
+                .any(|(ox, oy)| hit(cx + ox, cy + oy).is_some() != want.is_some());
+            if ambiguous {
+                continue;
+            }
+            checked += 1;
+            let i = y * w + x;
+            let got = depth[i] < 1.0;
+            assert_eq!(got, want.is_some(), "coverage at ({x}, {y})");
+            if let Some((ex, s)) = want {
+                covered += 1;
+                let attr = color[i][0] as f64;
+                // Snapping moves vertices by up to 1/512 px, which moves the attribute by up to
+                // its window-space gradient times that; allow twice it plus f32 rounding.
+                let grad = [(0.01, 0.0), (0.0, 0.01)]
+                    .iter()
+                    .filter_map(|(ox, oy)| hit(cx + ox, cy + oy).map(|(v, _)| ((v - ex) / 0.01).abs()))
+                    .fold(0.0, f64::max);
+                let tol = 2e-6 * (1.0 + ex.abs()) + 2.0 * grad / 256.0;
+                assert!((attr - ex).abs() < tol, "attribute at ({x}, {y}): {attr} vs {ex} (tol {tol})");
+                // Window depth of eye depth s: z_ndc = (f + n)/(f − n) − 2fn/((f − n)s).
+                let zn = (f + n) / (f - n) - 2.0 * f * n / ((f - n) * s);
+                let zw = 0.5 * zn + 0.5;
+                assert!((depth[i] as f64 - zw).abs() < 2e-6, "depth at ({x}, {y}): {} vs {zw}", depth[i]);
+            }
+        }
+    }
+    assert!(covered > 1500 && checked > 5000, "covered {covered}, checked {checked}");
+}
+
+#[test]
+fn huge_coordinates_are_clipped_to_the_analytic_coverage() {
+    let (w, h) = (64, 64);
+    // Clip-space triangle (ortho, w = 1) with vertices at ±1e20: the half-plane y ≥ x·0.5 + c
+    // restricted to the viewport (the third vertex far away keeps the region a half-plane).
+    // (In f32 the line through them is y = x/2 exactly; no pixel centre lies on it.)
+    let a = ([-1e20f32, -0.5e20, 0.0, 1.0], 0.0);
+    let b = ([1e20f32, 0.5e20, 0.0, 1.0], 0.0);
+    let c = ([0.0f32, 1e20, 0.0, 1.0], 0.0);
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &[a, b, c], &[0, 1, 2], Topology::Triangles, Exec::Serial)
+        .unwrap();
+    let s = fb.read_stencil();
+    for y in 0..h {
+        for x in 0..w {
+            let (xn, yn) = (2.0 * (x as f64 + 0.5) / w as f64 - 1.0, 2.0 * (y as f64 + 0.5) / h as f64 - 1.0);
+            let d = yn - 0.5 * xn;
+            assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y})");
+        }
+    }
+}
+
+#[test]
+fn degenerate_and_non_finite_are_dropped() {
+    let (w, h) = (16, 16);
+    let verts = vec![
+        ([0.0f32, 0.0, 0.0, 1.0], 0.0),
+        ([0.5, 0.5, 0.0, 1.0], 0.0),
+        ([1.0, 1.0, 0.0, 1.0], 0.0), // collinear with the first two: zero area
+        ([f32::NAN, 0.0, 0.0, 1.0], 0.0),
+        ([f32::INFINITY, 0.0, 0.0, 1.0], 0.0),
+        ([0.0, 0.0, 0.0, 0.0], 0.0), // w = 0 at the eye
+    ];
+    let idx = [0, 1, 2, 3, 1, 0, 4, 1, 0, 5, 1, 2, 5, 5, 5];
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    let stats =
+        draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &verts, &idx, Topology::Triangles, Exec::Serial).unwrap();
+    assert_eq!(stats.non_finite, 2);
+    assert!(fb.read_stencil().iter().all(|&s| s == 0));
+}
+
+#[test]
+fn bad_indices_are_errors() {
+    let mut fb = Framebuffer::new(4, 4, Attachments::STENCIL).unwrap();
+    let v = [([0.0f32, 0.0, 0.0, 1.0], 0.0)];
+    let st = incr_state(4, 4);
+    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 3], Topology::Triangles, Exec::Serial).unwrap_err();
+    assert_eq!(e, DrawError::IndexOutOfRange { position: 2, index: 3, vertices: 1 });
+    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
+    assert!(matches!(e, DrawError::IndexCount { .. }));
+}
+
+#[test]
+fn depth_funcs_through_draws() {
+    use CompareFunc::*;
+    let (w, h) = (8, 8);
+    // A full-screen pair at window depth 0.5 against a buffer cleared to 0.25 / 0.5 / 0.75.
+    let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+    for (func, want) in [
+        (Never, [false, false, false]),
+        (Less, [false, false, true]),
+        (Equal, [false, true, false]),
+        (LessEqual, [false, true, true]),
+        (Greater, [true, false, false]),
+        (NotEqual, [true, false, true]),
+        (GreaterEqual, [true, true, false]),
+        (Always, [true, true, true]),
+    ] {
+        for (clear, w_) in [0.25f32, 0.5, 0.75].iter().zip(want) {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            fb.clear_depth(*clear);
+            let st = RasterState::new(w, h).with_depth(func, true);
+            draw(
+                &mut fb,
+                &st,
+                &WinVs { w: 8.0, h: 8.0 },
+                &AttrFs,
+                &v,
+                &[0, 1, 2, 0, 2, 3],
+                Topology::Triangles,
+                Exec::Serial,
+            )
+            .unwrap();
+            assert!(fb.read_rgba8().iter().all(|p| (p[0] == 255) == w_), "{func:?} against {clear}");
+            let d = fb.read_depth()[0];
+            assert_eq!(d, if w_ { 0.5 } else { *clear }, "{func:?} depth write");
+        }
+    }
+}
+
+#[test]
+fn culling_and_facing() {
+    let (w, h) = (8, 8);
+    let ccw = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+    let count = |cull: CullFace, ff: FrontFace, idx: &[u32]| {
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        let mut st = incr_state(w, h);
+        st.cull = cull;
+        st.front_face = ff;
+        draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &ccw, idx, Topology::Triangles, Exec::Serial).unwrap();
+        fb.read_stencil().iter().filter(|&&s| s > 0).count()
+    };
+    assert!(count(CullFace::None, FrontFace::Ccw, &[0, 1, 2]) > 0);
+    assert_eq!(count(CullFace::Back, FrontFace::Ccw, &[0, 2, 1]), 0);
+    assert!(count(CullFace::Back, FrontFace::Ccw, &[0, 1, 2]) > 0);
+    assert_eq!(count(CullFace::Front, FrontFace::Ccw, &[0, 1, 2]), 0);
+    assert!(count(CullFace::Front, FrontFace::Cw, &[0, 1, 2]) > 0);
+    assert_eq!(count(CullFace::FrontAndBack, FrontFace::Ccw, &[0, 1, 2]), 0);
+}
+
+#[test]
+fn polygon_offset_moves_depth_by_gl_formula() {
+    let (w, h) = (8, 8);
+    // A slope of 0.01 per pixel in x: depth 0.5 + 0.01·(x − 0).
+    let v = [[0.0, 0.0, 0.5, 0.0], [8.0, 0.0, 0.58, 0.0], [0.0, 8.0, 0.5, 0.0]];
+    let depth = |off: Option<PolygonOffset>| {
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        let mut st = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
+        st.polygon_offset = off;
+        draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
+            .unwrap();
+        fb.read_depth()[0]
+    };
+    let base = depth(None);
+    let off = depth(Some(PolygonOffset { factor: 2.0, units: 4.0 }));
+    // m = 0.01 (f32 vertex rounding aside), r = 2^-24 for z in [0.5, 1).
+    let want = 2.0 * 0.01 + 4.0 * 2f64.powi(-24);
+    assert!(((off - base) as f64 - want).abs() < 2e-6, "{} vs {want}", off - base);
+}
+
+#[test]
+fn scissor_and_color_mask() {
+    let (w, h) = (8, 8);
+    let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+    fb.clear_color([0.0, 0.0, 0.5, 0.25]);
+    let mut st = RasterState::new(w, h);
+    st.scissor = Some(Rect { x: 2, y: 1, width: 3, height: 2 });
+    st.color_mask = [true, true, false, false];
+    draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &AttrFs, &v, &[0, 1, 2, 0, 2, 3], Topology::Triangles, Exec::Serial)
+        .unwrap();
+    let c = fb.read_color();
+    for y in 0..h {
+        for x in 0..w {
+            let inside = (2..5).contains(&x) && (1..3).contains(&y);
+            let want = if inside { [1.0, 0.0, 0.5, 0.25] } else { [0.0, 0.0, 0.5, 0.25] };
+            assert_eq!(c[y * w + x], want, "({x}, {y})");
+        }
+    }
+}
+
+#[test]
+fn lines_one_pixel_per_column() {
+    let (w, h) = (16, 16);
+    let v = [[0.5, 0.5, 0.5, 1.0], [12.5, 4.5, 0.5, 1.0], [3.2, 1.0, 0.5, 1.0], [3.7, 14.0, 0.5, 1.0]];
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    draw(
+        &mut fb,
+        &incr_state(w, h),
+        &WinVs { w: 16.0, h: 16.0 },
+        &NoColor,
+        &v,
+        &[0, 1, 2, 3],
+        Topology::Lines,
+        Exec::Serial,
+    )
+    .unwrap();
+    let s = fb.read_stencil();
+    let mut want = vec![0u8; w * h];
+    // x-major segment: columns with centre x in [0.5, 12.5), i.e. 0..=11 (the end column is
+    // left out), one pixel each, on the row containing y(x + 0.5) = 0.5 + x/3.
+    for x in 0..12usize {
+        want[(0.5 + x as f64 / 3.0).floor() as usize * w + x] += 1;
+    }
+    // y-major segment: rows with centre y in [1, 14), i.e. 1..=13, all in column 3.
+    for y in 1..14 {
+        want[y * w + 3] += 1;
+    }
+    assert_eq!(s, want);
+}
+
+#[test]
+fn polygon_mode_line_draws_edges() {
+    let (w, h) = (16, 16);
+    let v = [[1.5, 1.5, 0.5, 1.0], [13.5, 1.5, 0.5, 1.0], [1.5, 13.5, 0.5, 1.0]];
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    let mut st = incr_state(w, h);
+    st.polygon_mode = PolygonMode::Line;
+    draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
+        .unwrap();
+    let s = fb.read_stencil();
+    assert!(s[1 * w + 5] > 0, "bottom edge");
+    assert!(s[5 * w + 1] > 0, "left edge");
+    assert_eq!(s[4 * w + 4], 0, "interior stays empty");
+    // Back-face culling applies in LINE mode too.
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    st.cull = CullFace::Back;
+    draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 2, 1], Topology::Triangles, Exec::Serial)
+        .unwrap();
+    assert!(fb.read_stencil().iter().all(|&s| s == 0));
+}
+
+/// dFdx/dFdy of a varying u = x/8 (window) is 1/8 per pixel in x and 0 in y, helpers included.
+#[test]
+fn derivatives_from_quads() {
+    struct DerivFs;
+    impl FragmentShader<1> for DerivFs {
+        fn shade(&self, f: &Fragment<1>) -> Option<[f32; 4]> {
+            Some([f.dfdx(0), f.dfdy(0), f.dfdx_of(|v| v[0] * v[0]), 1.0])
+        }
+    }
+    let (w, h) = (16, 16);
+    // One thin triangle: most of its quads have helper lanes.
+    let v = [[0.0, 0.0, 0.5, 0.0], [16.0, 0.0, 0.5, 2.0], [0.0, 3.0, 0.5, 0.0]];
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+    draw(
+        &mut fb,
+        &RasterState::new(w, h),
+        &WinVs { w: 16.0, h: 16.0 },
+        &DerivFs,
+        &v,
+        &[0, 1, 2],
+        Topology::Triangles,
+        Exec::Serial,
+    )
+    .unwrap();
+    let c = fb.read_color();
+    let mut n = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let p = c[y * w + x];
+            if p[3] == 1.0 {
+                n += 1;
+                assert!((p[0] - 0.125).abs() < 1e-6, "dFdx at ({x}, {y}) = {}", p[0]);
+                assert!(p[1].abs() < 1e-6, "dFdy at ({x}, {y}) = {}", p[1]);
+                // d(u²)/dx over the quad's row: (u+1/8)² − u² with u at the row's left lane.
+                let u0 = ((x & !1) as f32 + 0.5) / 8.0;
+                assert!((p[2] - ((u0 + 0.125).powi(2) - u0 * u0)).abs() < 1e-5);
+            }
+        }
+    }
+    assert!(n > 10);
+}
