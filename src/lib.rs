@@ -7,6 +7,8 @@
 #![allow(clippy::needless_range_loop)]
 // `!(x > 0.0)` is used on purpose: it is true for NaN, which must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// `k % 2 == 0` reads as the parity it tests.
+#![allow(clippy::manual_is_multiple_of)]
 
 pub mod io;
 pub mod raster;

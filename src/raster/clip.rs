@@ -66,7 +66,7 @@ fn plane_dist_dd(p: &[f64; 4], plane: usize) -> Dd {
 fn lerp_from_inside<const V: usize>(inside: &ClipVert<V>, outside: &ClipVert<V>, plane: usize) -> ClipVert<V> {
     let di = plane_dist_dd(&inside.pos, plane);
     let dout = plane_dist_dd(&outside.pos, plane);
-    let t = di.div(di - dout);
+    let t = di / (di - dout);
     let mut r = *inside;
     for k in 0..4 {
         let d = Dd::sum(outside.pos[k], -inside.pos[k]);

@@ -85,17 +85,6 @@ impl Dd {
         two_sum(a, b)
     }
 
-    /// self / b, to double-double precision (three correction steps of long division).
-    #[inline]
-    pub fn div(self, b: Dd) -> Dd {
-        let q1 = self.hi / b.hi;
-        let r = self - b.mul_f64(q1);
-        let q2 = r.hi / b.hi;
-        let r = r - b.mul_f64(q2);
-        let q3 = r.hi / b.hi;
-        quick_two_sum(q1, q2) + Dd::from(q3)
-    }
-
     /// √self for self ≥ 0 (one Newton step from the f64 root).
     #[inline]
     pub fn sqrt(self) -> Dd {
@@ -144,6 +133,20 @@ impl std::ops::Mul for Dd {
     }
 }
 
+impl std::ops::Div for Dd {
+    type Output = Dd;
+    /// self / b, to double-double precision (three steps of long division).
+    #[inline]
+    fn div(self, b: Dd) -> Dd {
+        let q1 = self.hi / b.hi;
+        let r = self - b.mul_f64(q1);
+        let q2 = r.hi / b.hi;
+        let r = r - b.mul_f64(q2);
+        let q3 = r.hi / b.hi;
+        quick_two_sum(q1, q2) + Dd::from(q3)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,7 +157,7 @@ mod tests {
         // r² − 2 should vanish to ~1e-32.
         let e = r * r - Dd::from(2.0);
         assert!(e.to_f64().abs() < 1e-30, "{e:?}");
-        let q = Dd::from(1.0).div(Dd::from(3.0));
+        let q = Dd::from(1.0) / Dd::from(3.0);
         let e = q.mul_f64(3.0) - Dd::from(1.0);
         assert!(e.to_f64().abs() < 1e-31, "{e:?}");
         let third = Dd::div_f64(1.0, 3.0);
