@@ -511,7 +511,7 @@ fn polygon_mode_line_draws_edges() {
     draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
         .unwrap();
     let s = fb.read_stencil();
-    assert!(s[1 * w + 5] > 0, "bottom edge");
+    assert!(s[w + 5] > 0, "bottom edge");
     assert!(s[5 * w + 1] > 0, "left edge");
     assert_eq!(s[4 * w + 4], 0, "interior stays empty");
     // Back-face culling applies in LINE mode too.

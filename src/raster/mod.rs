@@ -221,7 +221,6 @@ fn assemble_line<const V: usize>(
 }
 
 /// glDrawElements: draws `indices` (three or two per primitive) of `vertices` into `fb`.
-#[allow(clippy::too_many_arguments)]
 pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     fb: &mut Framebuffer,
     state: &RasterState,

@@ -108,7 +108,6 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 #[inline]
 fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,

@@ -128,7 +128,6 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
 
 /// Builds a triangle from three window vertices in submission order (v[2] is the provoking
 /// vertex). Returns None when culled or empty inside `clamp` ([x0, y0, x1, y1] pixels).
-#[allow(clippy::too_many_arguments)]
 pub fn setup_triangle<const V: usize>(
     v: [WinVert<V>; 3],
     flat_src: &[f32; V],
