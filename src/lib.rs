@@ -3,5 +3,6 @@
 //! specular. See docs/architecture.md for how the stages fit together.
 
 pub mod io;
+pub mod math;
 pub mod raster;
 pub mod sh;
