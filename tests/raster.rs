@@ -16,16 +16,13 @@ fn grid(n: usize, rect: [f32; 4], rng: &mut TestRng) -> (Vec<[f32; 4]>, Vec<u32>
             let mut x = rect[0] + (rect[2] - rect[0]) * i as f32 / n as f32;
             let mut y = rect[1] + (rect[3] - rect[1]) * j as f32 / n as f32;
             if i > 0 && i < n && j > 0 && j < n {
-                let cell = (rect[2] - rect[0]) / n as f32;
-                // Jitter and snapping stay within 0.15 cell, so no triangle folds over.
-                x += (rng.f() - 0.5) * 0.3 * cell;
-                y += (rng.f() - 0.5) * 0.3 * cell;
+                let (cw, ch) = ((rect[2] - rect[0]) / n as f32, (rect[3] - rect[1]) / n as f32);
+                // Jitter and snapping stay within 0.15 cell on each axis, so no triangle folds.
+                let base = (x, y);
+                x += (rng.f() - 0.5) * 0.3 * cw;
+                y += (rng.f() - 0.5) * 0.3 * ch;
                 let (sx, sy) = (x.floor() + 0.5, y.floor() + 0.5);
-                let base = (
-                    rect[0] + (rect[2] - rect[0]) * i as f32 / n as f32,
-                    rect[1] + (rect[3] - rect[1]) * j as f32 / n as f32,
-                );
-                if rng.next() % 3 == 0 && (sx - base.0).abs() < 0.15 * cell && (sy - base.1).abs() < 0.15 * cell {
+                if rng.next() % 3 == 0 && (sx - base.0).abs() < 0.15 * cw && (sy - base.1).abs() < 0.15 * ch {
                     (x, y) = (sx, sy);
                 }
             }
@@ -62,7 +59,9 @@ proptest! {
                 let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
                 let c = s[y * w + x];
                 prop_assert!(c <= 1, "pixel ({x}, {y}) covered {c} times");
-                let inside = cx > rect[0] + 1e-3 && cx < rect[2] - 1e-3 && cy > rect[1] + 1e-3 && cy < rect[3] - 1e-3;
+                // Away from the outer boundary by more than the 1/512-pixel snap.
+                let m = 1.0 / 256.0;
+                let inside = cx > rect[0] + m && cx < rect[2] - m && cy > rect[1] + m && cy < rect[3] - m;
                 if inside { prop_assert_eq!(c, 1, "pixel ({}, {}) inside but not covered", x, y); }
             }
         }
@@ -135,17 +134,20 @@ proptest! {
         }
     }
 
-    /// Translating the input by whole pixels translates the output exactly.
+    /// Translating the input by whole pixels translates the output exactly. (Positions are on
+    /// the 1/256 grid and the target is 64 wide, so the window→clip→window round trip is exact
+    /// in f32 and the input really is translated.)
     #[test]
     fn whole_pixel_translation(seed in any::<u64>(), dx in 0i32..16, dy in 0i32..16) {
-        let (w, h) = (48, 48);
+        let (w, h) = (64, 64);
         let mut rng = TestRng(seed);
-        let base: Vec<[f32; 4]> = (0..6).map(|_| [4.0 + rng.f() * 24.0, 4.0 + rng.f() * 24.0, rng.f(), rng.f()]).collect();
+        let g = |v: f32| (v * 256.0).round() / 256.0;
+        let base: Vec<[f32; 4]> = (0..6).map(|_| [g(4.0 + rng.f() * 32.0), g(4.0 + rng.f() * 32.0), rng.f(), rng.f()]).collect();
         let moved: Vec<[f32; 4]> = base.iter().map(|p| [p[0] + dx as f32, p[1] + dy as f32, p[2], p[3]]).collect();
         let render = |v: &[[f32; 4]]| {
             let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
             let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
-            draw(&mut fb, &st, &WinVs { w: 48.0, h: 48.0 }, &AttrFs, v, &[0, 1, 2, 3, 4, 5], Topology::Triangles, Exec::Serial).unwrap();
+            draw(&mut fb, &st, &WinVs { w: 64.0, h: 64.0 }, &AttrFs, v, &[0, 1, 2, 3, 4, 5], Topology::Triangles, Exec::Serial).unwrap();
             fb.read_rgba8()
         };
         let (a, b) = (render(&base), render(&moved));

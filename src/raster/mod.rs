@@ -81,6 +81,57 @@ pub struct DrawStats {
     pub rasterized: usize,
 }
 
+/// A chunk of set-up primitives with its per-tile lists in CSR form.
+struct Batch<const V: usize> {
+    prims: Vec<Prim<V>>,
+    non_finite: usize,
+    /// offsets[t]..offsets[t + 1] index `list` for tile t.
+    offsets: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl<const V: usize> Batch<V> {
+    fn tiles_of(b: [i64; 4], tx: usize, ty: usize) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
+        let t = TILE as i64;
+        let (bx0, by0) = (b[0].div_euclid(t).max(0), b[1].div_euclid(t).max(0));
+        let (bx1, by1) = ((b[2] - 1).div_euclid(t).min(tx as i64 - 1), (b[3] - 1).div_euclid(t).min(ty as i64 - 1));
+        (bx0..=bx1, by0..=by1)
+    }
+
+    fn bin(prims: Vec<Prim<V>>, non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
+        let mut offsets = vec![0u32; tx * ty + 1];
+        for p in &prims {
+            let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
+            for y in ys {
+                for x in xs.clone() {
+                    offsets[y as usize * tx + x as usize + 1] += 1;
+                }
+            }
+        }
+        for t in 0..tx * ty {
+            offsets[t + 1] += offsets[t];
+        }
+        let mut fill = offsets.clone();
+        let mut list = vec![0u32; offsets[tx * ty] as usize];
+        for (i, p) in prims.iter().enumerate() {
+            let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
+            for y in ys {
+                for x in xs.clone() {
+                    let t = y as usize * tx + x as usize;
+                    list[fill[t] as usize] = i as u32;
+                    fill[t] += 1;
+                }
+            }
+        }
+        Batch { prims, non_finite, offsets, list }
+    }
+
+    #[inline]
+    fn tile_list(&self, t: usize) -> &[u32] {
+        &self.list[self.offsets[t] as usize..self.offsets[t + 1] as usize]
+    }
+}
+
 pub(crate) enum Prim<const V: usize> {
     Tri(Tri<V>),
     Line(Line<V>),
@@ -112,20 +163,30 @@ fn clamp_rect(fb: &Framebuffer, state: &RasterState) -> [i64; 4] {
     r
 }
 
-/// Window vertices of a (possibly clipped) triangle, as a fan; None if any is degenerate.
-fn window_poly<const V: usize>(tri: [ClipVert<V>; 3], mask: u8, vp: &Viewport) -> Option<Vec<WinVert<V>>> {
-    let mut out = Vec::with_capacity(9);
-    if mask == 0 {
-        for c in &tri {
-            out.push(to_window(c, vp)?);
-        }
+/// Window vertices of a (possibly clipped) triangle, as a fan, in a fixed array with its
+/// length; None if any vertex is degenerate.
+fn window_poly<const V: usize>(
+    tri: [ClipVert<V>; 3],
+    mask: u8,
+    vp: &Viewport,
+) -> Option<([WinVert<V>; clip::MAX_POLY], usize)> {
+    let poly = if mask == 0 {
+        let mut p = clip::Poly { v: [tri[0]; clip::MAX_POLY], n: 3 };
+        p.v[1] = tri[1];
+        p.v[2] = tri[2];
+        p
     } else {
-        let poly = clip_triangle(tri, mask);
-        for c in &poly.v[..poly.n] {
-            out.push(to_window(c, vp)?);
-        }
+        clip_triangle(tri, mask)
+    };
+    if poly.n < 3 {
+        return None;
     }
-    if out.len() < 3 { None } else { Some(out) }
+    let first = to_window(&poly.v[0], vp)?;
+    let mut out = [first; clip::MAX_POLY];
+    for k in 1..poly.n {
+        out[k] = to_window(&poly.v[k], vp)?;
+    }
+    Some((out, poly.n))
 }
 
 fn assemble_triangle<const V: usize>(
@@ -144,7 +205,8 @@ fn assemble_triangle<const V: usize>(
         return true;
     }
     let mask = codes[0] | codes[1] | codes[2];
-    let Some(poly) = window_poly(cv, mask, &state.viewport) else { return true };
+    let Some((poly, n)) = window_poly(cv, mask, &state.viewport) else { return true };
+    let poly = &poly[..n];
     // Facing is decided once for the whole clipped polygon (its doubled area is the sum of its
     // fan's), so snapping cannot flip one sliver of it.
     let poly_area: i64 = (1..poly.len() - 1).map(|k| area2(&[poly[0], poly[k], poly[k + 1]])).sum();
@@ -258,11 +320,16 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         vertices.iter().map(|v| vs.shade(v)).collect()
     };
 
-    // 2–3. Assembly, clipping, setup; chunks are concatenated in submission order.
+    // 2–4. Assembly, clipping, setup and binning, in chunks of consecutive primitives. Each
+    // chunk keeps its primitives together with per-tile index lists (counting sort, so each
+    // list stays in submission order); a tile later walks the chunks in order. Keeping a
+    // tile's primitives inside one chunk-sized array keeps the scan's reads in cache.
     let clamp = clamp_rect(fb, state);
-    let chunk = 2048 * per;
-    let process = |idx: &[u32]| -> (Vec<Prim<V>>, usize) {
-        let mut out = Vec::with_capacity(idx.len() / per);
+    let (tx, ty) = (fb.tiles_x, fb.tiles_y);
+    let ntiles = tx * ty;
+    let chunk = 1024 * per;
+    let process = |idx: &[u32]| -> Batch<V> {
+        let mut prims = Vec::with_capacity(idx.len() / per);
         let mut bad = 0;
         for p in idx.chunks_exact(per) {
             let ok = match topology {
@@ -270,63 +337,52 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                     [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
                     state,
                     clamp,
-                    &mut out,
+                    &mut prims,
                 ),
-                Topology::Lines => assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut out),
+                Topology::Lines => {
+                    assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut prims)
+                }
             };
             if !ok {
                 bad += 1;
             }
         }
-        (out, bad)
+        Batch::bin(prims, bad, tx, ty)
     };
-    let (prims, non_finite) = if parallel && indices.len() > chunk {
-        let parts: Vec<(Vec<Prim<V>>, usize)> = indices.par_chunks(chunk).map(process).collect();
-        let bad = parts.iter().map(|p| p.1).sum();
-        (parts.into_iter().flat_map(|p| p.0).collect::<Vec<_>>(), bad)
+    let batches: Vec<Batch<V>> = if parallel && indices.len() > chunk {
+        indices.par_chunks(chunk).map(process).collect()
     } else {
-        process(indices)
+        indices.chunks(chunk).map(process).collect()
     };
-    let stats = DrawStats { primitives: indices.len() / per, non_finite, rasterized: prims.len() };
-    if prims.is_empty() {
+    let stats = DrawStats {
+        primitives: indices.len() / per,
+        non_finite: batches.iter().map(|b| b.non_finite).sum(),
+        rasterized: batches.iter().map(|b| b.prims.len()).sum(),
+    };
+    if stats.rasterized == 0 {
         return Ok(stats);
     }
 
-    // 4. Binning: each tile's list holds its primitives in submission order.
-    let (tx, ty) = (fb.tiles_x, fb.tiles_y);
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tx * ty];
-    let t = TILE as i64;
-    for (i, p) in prims.iter().enumerate() {
-        let b = p.bbox();
-        let (bx0, by0) = (b[0].div_euclid(t).max(0), b[1].div_euclid(t).max(0));
-        let (bx1, by1) = ((b[2] - 1).div_euclid(t).min(tx as i64 - 1), (b[3] - 1).div_euclid(t).min(ty as i64 - 1));
-        for y in by0..=by1 {
-            for x in bx0..=bx1 {
-                bins[(y as usize) * tx + x as usize].push(i as u32);
-            }
-        }
-    }
-
-    // 5. Scan conversion, one tile per task.
+    // 5. Scan conversion, one tile per task, primitives in submission order.
     let (w, h) = (fb.width, fb.height);
     let flat = VS::FLAT;
-    let run_tile = |(mut tile, bin): (target::TileMut, &Vec<u32>)| {
-        if bin.is_empty() {
-            return;
-        }
+    let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
-        for &i in bin {
-            match &prims[i as usize] {
-                Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
-                Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+        for b in &batches {
+            for &i in b.tile_list(t) {
+                match &b.prims[i as usize] {
+                    Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
+                    Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+                }
             }
         }
     };
     let tiles = fb.tiles_mut();
+    debug_assert_eq!(tiles.len(), ntiles);
     if parallel && tiles.len() > 1 {
-        tiles.into_par_iter().zip(bins.par_iter()).for_each(run_tile);
+        tiles.into_par_iter().enumerate().for_each(run_tile);
     } else {
-        tiles.into_iter().zip(bins.iter()).for_each(run_tile);
+        tiles.into_iter().enumerate().for_each(run_tile);
     }
     Ok(stats)
 }

@@ -130,7 +130,7 @@ impl Level {
 
     fn linear(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
         let (t, a, b) = self.footprint(uv, s);
-        let c: Vec<[f32; 4]> = t.iter().map(|&(i, j)| self.texel(i, j)).collect();
+        let c = t.map(|(i, j)| self.texel(i, j));
         let mut out = [0.0; 4];
         for k in 0..4 {
             let bottom = c[0][k] * (1.0 - a) + c[1][k] * a;
@@ -277,7 +277,7 @@ impl Texture {
             }
             _ => {
                 let (t, a, b) = base.footprint(uv, s);
-                let c: Vec<f32> = t.iter().map(|&(i, j)| pass(i, j)).collect();
+                let c = t.map(|(i, j)| pass(i, j));
                 let bottom = c[0] * (1.0 - a) + c[1] * a;
                 let top = c[2] * (1.0 - a) + c[3] * a;
                 bottom * (1.0 - b) + top * b
