@@ -112,7 +112,7 @@ fn bench(c: &mut Criterion) {
         });
     }
     // (c) full-screen Phong-like shading with one PCF shadow fetch per pixel.
-    let sm: Vec<f32> = (0..256 * 256).map(|i| ((i % 256) as f32 / 256.0 * 0.5 + 0.4)).collect();
+    let sm: Vec<f32> = (0..256 * 256).map(|i| (i % 256) as f32 / 256.0 * 0.5 + 0.4).collect();
     let shadow = Texture::r32f(256, 256, &sm, false).unwrap();
     let fs = PhongFs { shadow: &shadow, sampler: Sampler::shadow(Filter::Linear) };
     let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
