@@ -81,6 +81,21 @@ pub struct DrawStats {
     pub rasterized: usize,
 }
 
+#[inline(always)]
+fn prefetch<T>(p: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: prefetching is a hint; it never faults and reads nothing into the program.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let base = p as *const T as *const i8;
+        for off in (0..std::mem::size_of::<T>()).step_by(64) {
+            _mm_prefetch::<_MM_HINT_T0>(base.wrapping_add(off));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// A chunk of set-up primitives with its per-tile lists in CSR form.
 struct Batch<const V: usize> {
     prims: Vec<Prim<V>>,
@@ -369,7 +384,13 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         for b in &batches {
-            for &i in b.tile_list(t) {
+            let list = b.tile_list(t);
+            for (k, &i) in list.iter().enumerate() {
+                // The primitives of one tile are scattered through the batch: ask for the one
+                // a few steps ahead while this one is scanned (a hint only; no effect on output).
+                if let Some(&next) = list.get(k + 4) {
+                    prefetch(&b.prims[next as usize]);
+                }
                 match &b.prims[i as usize] {
                     Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
                     Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),

@@ -15,6 +15,23 @@ pub const SUBPIXEL_BITS: u32 = 8;
 pub const SUB: i64 = 1 << SUBPIXEL_BITS;
 const HALF: i64 = SUB / 2;
 
+/// Round half to even, for |x| < 2^51 (all snapped coordinates are below 2^49): adding and
+/// removing 1.5·2^52 leaves the integer IEEE round-to-nearest-even chose. Equal to
+/// `f64::round_ties_even` in value (−0 may come back as +0), without its libm call on
+/// x86-64 targets lacking SSE4.1.
+#[inline]
+pub fn round_ties_even(x: f64) -> f64 {
+    const M: f64 = 6_755_399_441_055_744.0;
+    if x.abs() < 2_251_799_813_685_248.0 { (x + M) - M } else { x.round_ties_even() }
+}
+
+/// ⌊x⌋ as an integer, for |x| < 2^62, without a libm call.
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
 /// A vertex after the viewport transform: snapped x, y; window z; 1/w; varyings / w.
 #[derive(Clone, Copy, Debug)]
 pub struct WinVert<const V: usize> {
@@ -49,8 +66,8 @@ pub fn to_window<const V: usize>(c: &ClipVert<V>, vp: &Viewport) -> Option<WinVe
         var_w[k] = c.var[k] * inv_w;
     }
     Some(WinVert {
-        x: (xw * SUB as f64).round_ties_even() as i64,
-        y: (yw * SUB as f64).round_ties_even() as i64,
+        x: round_ties_even(xw * SUB as f64) as i64,
+        y: round_ties_even(yw * SUB as f64) as i64,
         z: zw,
         inv_w,
         var_w,
@@ -208,21 +225,44 @@ pub fn setup_triangle<const V: usize>(
 impl<const V: usize> Tri<V> {
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
     /// intersected with [xlo, xhi).
+    ///
+    /// Each bound is first estimated with one f64 division and then corrected by exact i64
+    /// tests of the edge function, so the result is the exact integer bound (the estimate
+    /// only saves the cost of an i64 division; it never decides a pixel).
     #[inline]
     pub fn span(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
         let py = y * SUB + HALF;
         let (mut lo, mut hi) = (xlo, xhi);
         for i in 0..3 {
             let a = self.ea[i];
-            // E(x) = a·(SUB·x + HALF) + b·py + c + bias ≥ 0
+            // E(x) = a·(SUB·x + HALF) + b·py + c + bias ≥ 0, i.e. step·x + k ≥ 0
             let k = a * HALF + self.eb[i] * py + self.ec[i] + self.bias[i];
             let step = a * SUB;
             if step > 0 {
-                lo = lo.max((-k + step - 1).div_euclid(step));
+                // smallest x with step·x + k ≥ 0
+                let mut x = (-(k as f64) / step as f64) as i64;
+                while step * x + k < 0 {
+                    x += 1;
+                }
+                while step * (x - 1) + k >= 0 {
+                    x -= 1;
+                }
+                lo = lo.max(x);
             } else if step < 0 {
-                hi = hi.min(k.div_euclid(-step) + 1);
+                // largest x with step·x + k ≥ 0, plus one
+                let mut x = (k as f64 / -(step as f64)) as i64;
+                while step * x + k < 0 {
+                    x -= 1;
+                }
+                while step * (x + 1) + k >= 0 {
+                    x += 1;
+                }
+                hi = hi.min(x + 1);
             } else if k < 0 {
                 return (0, 0);
+            }
+            if lo >= hi {
+                return (lo, lo);
             }
         }
         (lo, hi)
@@ -238,6 +278,16 @@ impl<const V: usize> Tri<V> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_rounding_matches_std() {
+        for &x in &[0.5, 1.5, 2.5, -0.5, -1.5, 1e15 + 0.5, -3.4999, 7.5000001, 123456.789, -0.0, 0.0, 3e17] {
+            assert_eq!(round_ties_even(x), x.round_ties_even(), "{x}");
+            if x.abs() < 1e17 {
+                assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+            }
+        }
+    }
 
     #[test]
     fn offset_r_for_float_depth() {

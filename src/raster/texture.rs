@@ -13,6 +13,7 @@
 //!   used. RGBA8 levels are rounded back to 8 bits, as glGenerateMipmap stores them.
 //! - Shadow lookups with q = 0 or non-finite coordinates return 1 (unshadowed).
 
+use super::setup::floor_i64;
 use super::state::CompareFunc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,8 +111,8 @@ impl Level {
     }
 
     fn nearest(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
-        let i = wrap_index(scaled(uv[0], self.width).floor() as i64, self.width, s.wrap_s);
-        let j = wrap_index(scaled(uv[1], self.height).floor() as i64, self.height, s.wrap_t);
+        let i = wrap_index(floor_i64(scaled(uv[0], self.width)), self.width, s.wrap_s);
+        let j = wrap_index(floor_i64(scaled(uv[1], self.height)), self.height, s.wrap_t);
         self.texel(i, j)
     }
 
@@ -119,10 +120,9 @@ impl Level {
     fn footprint(&self, uv: [f32; 2], s: &Sampler) -> ([(usize, usize); 4], f32, f32) {
         let x = scaled(uv[0], self.width) - 0.5;
         let y = scaled(uv[1], self.height) - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
-        let a = quantize_weight((x - x0) as f32);
-        let b = quantize_weight((y - y0) as f32);
-        let (i0, j0) = (x0 as i64, y0 as i64);
+        let (i0, j0) = (floor_i64(x), floor_i64(y));
+        let a = quantize_weight((x - i0 as f64) as f32);
+        let b = quantize_weight((y - j0 as f64) as f32);
         let i = [wrap_index(i0, self.width, s.wrap_s), wrap_index(i0 + 1, self.width, s.wrap_s)];
         let j = [wrap_index(j0, self.height, s.wrap_t), wrap_index(j0 + 1, self.height, s.wrap_t)];
         ([(i[0], j[0]), (i[1], j[0]), (i[0], j[1]), (i[1], j[1])], a, b)
@@ -271,8 +271,8 @@ impl Texture {
         let pass = |i: usize, j: usize| if func.test(reference, base.texel(i, j)[0]) { 1.0 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
-                let i = wrap_index(scaled(uv[0], base.width).floor() as i64, base.width, s.wrap_s);
-                let j = wrap_index(scaled(uv[1], base.height).floor() as i64, base.height, s.wrap_t);
+                let i = wrap_index(floor_i64(scaled(uv[0], base.width)), base.width, s.wrap_s);
+                let j = wrap_index(floor_i64(scaled(uv[1], base.height)), base.height, s.wrap_t);
                 pass(i, j)
             }
             _ => {
