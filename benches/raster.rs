@@ -34,7 +34,7 @@ impl FragmentShader<4> for PhongFs<'_> {
         let l = [0.3f32, 0.5, 0.81];
         let ndl = (nx * l[0] + ny * l[1] + nz * l[2]).max(0.0);
         let r = [2.0 * ndl * nx - l[0], 2.0 * ndl * ny - l[1], 2.0 * ndl * nz - l[2]];
-        let spec = libm::powf(r[2].max(0.0), 64.0);
+        let spec = prtref::math::powi_f32(r[2].max(0.0), 64);
         let lit = self.shadow.shadow_proj(&self.sampler, [f.varyings[0], f.varyings[1], f.varyings[2], 1.0]);
         let c = (0.6 + 0.4 * lit) * (0.8 * ndl + spec);
         Some([c, c, c, 1.0])

@@ -13,7 +13,9 @@ impl FragmentShader<4> for FlatFs {
     }
 }
 fn rng(seed: &mut u64) -> f32 {
-    *seed ^= *seed << 13; *seed ^= *seed >> 7; *seed ^= *seed << 17;
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
     (*seed >> 40) as f32 / (1u64 << 24) as f32
 }
 fn main() {
@@ -40,13 +42,22 @@ fn main() {
     let idx: Vec<u32> = (0..300_000).collect();
     let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
     let p = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    for (name, cull, color) in [("cull all", CullFace::FrontAndBack, true), ("depth only", CullFace::None, false), ("full", CullFace::None, true)] {
+    for (name, cull, color) in [
+        ("cull all", CullFace::FrontAndBack, true),
+        ("depth only", CullFace::None, false),
+        ("full", CullFace::None, true),
+    ] {
         let mut st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
         st.cull = cull;
-        if !color { st.color_mask = [false; 4]; }
+        if !color {
+            st.color_mask = [false; 4];
+        }
         let t = std::time::Instant::now();
         for _ in 0..10 {
-            p.install(|| { fb.clear_depth(1.0); draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, Exec::Parallel).unwrap() });
+            p.install(|| {
+                fb.clear_depth(1.0);
+                draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, Exec::Parallel).unwrap()
+            });
         }
         println!("{name}: {:.2} ms", t.elapsed().as_secs_f64() * 100.0);
     }

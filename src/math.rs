@@ -43,9 +43,34 @@ pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> DMat4 {
     )
 }
 
+/// x^n for a non-negative integer n by repeated squaring, in f32: the shaders' `pow` with an
+/// integer exponent (the paper's shininess 64 is six squarings). Deterministic everywhere, and
+/// within a few ulps of exp2(n·log2 x), which is all GLSL promises for pow.
+#[inline]
+pub fn powi_f32(x: f32, n: u32) -> f32 {
+    let (mut base, mut e, mut acc) = (x, n, 1.0f32);
+    while e > 0 {
+        if e & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        e >>= 1;
+    }
+    acc
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn powi_matches_powf() {
+        for &x in &[0.0f32, 1e-3, 0.5, 0.9, 0.999, 1.0] {
+            let (a, b) = (powi_f32(x, 64), libm::powf(x, 64.0));
+            assert!((a - b).abs() <= 8.0 * f32::EPSILON * b.max(f32::MIN_POSITIVE), "{x}: {a} vs {b}");
+        }
+        assert_eq!(powi_f32(0.0, 0), 1.0);
+    }
 
     #[test]
     fn perspective_maps_near_and_far() {

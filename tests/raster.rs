@@ -565,3 +565,23 @@ fn derivatives_from_quads() {
     }
     assert!(n > 10);
 }
+
+#[test]
+fn depth_only_fast_path_matches_shaded_path() {
+    let (w, h) = (150, 90);
+    let mut rng = TestRng(99);
+    let v: Vec<[f32; 4]> = (0..900).map(|_| [rng.f() * 150.0, rng.f() * 90.0, rng.f() * 1.2 - 0.1, rng.f()]).collect();
+    let idx: Vec<u32> = (0..900).collect();
+    for func in [CompareFunc::Less, CompareFunc::GreaterEqual, CompareFunc::NotEqual] {
+        let st = RasterState::new(w, h).with_depth(func, true);
+        let mut a = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        let mut b = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        a.clear_depth(0.5);
+        b.clear_depth(0.5);
+        let vs = WinVs { w: 150.0, h: 90.0 };
+        draw(&mut a, &st, &vs, &NoColor, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
+        draw(&mut b, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
+        let (da, db) = (a.read_depth(), b.read_depth());
+        assert!(da.iter().zip(&db).all(|(x, y)| x.to_bits() == y.to_bits()), "{func:?}");
+    }
+}

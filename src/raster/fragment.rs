@@ -8,7 +8,7 @@ use super::state::RasterState;
 
 /// Runs the stencil and depth tests for one fragment of window depth `z` and applies their
 /// updates. Returns whether the fragment survives to the colour write.
-#[inline]
+#[inline(always)]
 pub fn depth_stencil(
     state: &RasterState,
     front: bool,

@@ -74,6 +74,27 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
 
     if !color_needed && !FS::DISCARDS {
         // Depth/stencil only: no shader runs, so quads are not needed.
+        let depth_only = tile.depth.is_some() && state.depth_test && !(state.stencil_test && tile.stencil.is_some());
+        if depth_only {
+            let depth = tile.depth.as_deref_mut().expect("checked above");
+            macro_rules! rows {
+                ($test:expr) => {
+                    depth_rows(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test)
+                };
+            }
+            use super::state::CompareFunc as F;
+            match state.depth_func {
+                F::Never => {}
+                F::Less => rows!(|z: f32, d: f32| z < d),
+                F::Equal => rows!(|z: f32, d: f32| z == d),
+                F::LessEqual => rows!(|z: f32, d: f32| z <= d),
+                F::Greater => rows!(|z: f32, d: f32| z > d),
+                F::NotEqual => rows!(|z: f32, d: f32| z != d),
+                F::GreaterEqual => rows!(|z: f32, d: f32| z >= d),
+                F::Always => rows!(|_: f32, _: f32| true),
+            }
+            return;
+        }
         for y in y0..y1 {
             let (lo, hi) = tri.span(y, x0, x1);
             let ry = y as f64 + 0.5 - oy;
@@ -105,6 +126,44 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
             }
         }
         yq += 2;
+    }
+}
+
+/// The depth-only inner loop: the same values as `depth_at` and `depth_stencil` (the plane is
+/// evaluated as c + dx·rx + dy·ry in that order), in a form the compiler vectorises.
+#[inline(always)]
+fn depth_rows<const V: usize>(
+    depth: &mut [f32],
+    r: &TileRect,
+    tri: &Tri<V>,
+    x0: i64,
+    x1: i64,
+    y0: i64,
+    y1: i64,
+    write: bool,
+    test: impl Fn(f32, f32) -> bool,
+) {
+    let (ox, oy) = (tri.origin[0], tri.origin[1]);
+    let z = &tri.z;
+    for y in y0..y1 {
+        let (lo, hi) = tri.span(y, x0, x1);
+        if lo >= hi {
+            continue;
+        }
+        // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), so stepping rx by 1.0
+        // gives the same values as computing it per pixel; max/min map NaN to 0 as `depth_at`.
+        let dyry = z.dy * (y as f64 + 0.5 - oy);
+        let start = r.local(lo, y);
+        let row = &mut depth[start..start + (hi - lo) as usize];
+        let mut rx = lo as f64 + 0.5 - ox;
+        for d in row.iter_mut() {
+            let v = z.c + z.dx * rx + dyry;
+            let zf = v.max(0.0).min(1.0) as f32;
+            if test(zf, *d) && write {
+                *d = zf;
+            }
+            rx += 1.0;
+        }
     }
 }
 

@@ -83,10 +83,11 @@ impl Sampler {
 
 const FRAC_BITS: u32 = 8;
 
+/// ⌊a·256⌋/256 for a in [0, 1) (truncation is the floor for non-negative values).
 #[inline]
 fn quantize_weight(a: f32) -> f32 {
     let s = (1u32 << FRAC_BITS) as f32;
-    (a * s).floor() / s
+    ((a * s) as i32) as f32 / s
 }
 
 #[inline]
