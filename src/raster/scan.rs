@@ -158,6 +158,7 @@ fn depth_rows<const V: usize>(
         let mut rx = lo as f64 + 0.5 - ox;
         for d in row.iter_mut() {
             let v = z.c + z.dx * rx + dyry;
+            #[allow(clippy::manual_clamp)] // clamp would keep NaN; max/min map it to 0
             let zf = v.max(0.0).min(1.0) as f32;
             if test(zf, *d) && write {
                 *d = zf;
