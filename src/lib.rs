@@ -4,5 +4,7 @@
 
 pub mod io;
 pub mod math;
+pub mod prt;
 pub mod raster;
+pub mod scene;
 pub mod sh;

@@ -1,5 +1,6 @@
 //! Argument parsing (clap derive) and dispatch to the pipeline stages.
 
+mod precompute;
 mod sh;
 
 use clap::{Parser, Subcommand};
@@ -14,6 +15,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Per-vertex PRT transfer for a scene (hemi-cube or ray-cast visibility).
+    Precompute(precompute::PrecomputeArgs),
     /// Spherical-harmonics tools: evaluate the basis, project lights.
     Sh {
         #[command(subcommand)]
@@ -31,5 +34,18 @@ pub enum Failure {
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Sh { command } => sh::run(command),
+        Command::Precompute(a) => precompute::run(a),
     }
+}
+
+/// A rayon pool with `threads` workers (default: all cores).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 || t > 1024 {
+            return Err(Failure::Usage(format!("--threads must be in 1..=1024, got {t}")));
+        }
+        b = b.num_threads(t);
+    }
+    b.build().map_err(|e| Failure::Run(format!("cannot start {threads:?} threads: {e}")))
 }

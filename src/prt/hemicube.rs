@@ -1,0 +1,316 @@
+//! Per-vertex visibility by hemi-cube (PAPER.md §2.1.7 and §3.2), rendered by the project's own
+//! rasterizer: the same triangle setup, clipping, fill rule and stencil operations as the frames.
+//!
+//! For a vertex x with normal n the eye is x + ε·n. A front face R×R looks along n; four half
+//! side faces R×R/2 look along ±t, ±b (the tangent frame) and keep only their upper half, above
+//! the tangent plane. Each face is a 90° perspective frustum with a small near plane. The
+//! stencil is cleared to 0; every fragment sets it to 1 (REPLACE, ALWAYS); colour and depth are
+//! off and culling is off, so any surface occludes. The five faces are packed into one R×3R
+//! stencil target (front in rows [0, R), side k in rows [R + kR/2, R + (k+1)R/2), its viewport
+//! shifted down by R/2 and scissored to its upper half). A sample direction s with n·s > 0 maps
+//! to the face with the largest component of s in (t, b, n) and to the pixel its projection
+//! falls in; V(s) = 1 where that pixel's stencil is 0.
+//!
+//! Sending less: a BVH walk rejects nodes and triangles that lie wholly below the tangent plane
+//! or wholly outside a face's frustum, each by a strict margin (1e-6 of the distance) that is far
+//! inside the half pixel between any pixel centre and a frustum boundary. A rejected triangle
+//! therefore could not have covered any pixel centre, and the stencil is identical to sending
+//! every triangle to every face (tested).
+
+use glam::{DMat4, DVec3};
+
+use super::bvh::Bvh;
+use crate::raster::{
+    self, Attachments, CompareFunc, Exec, Framebuffer, NoColor, RasterState, Rect, StencilFace, StencilOp, Topology,
+    Viewport, VsOut,
+};
+use crate::sh::sampling::Sample;
+
+/// The default hemi-cube resolution R (front face R×R); chosen from the error-against-time
+/// measurements in docs/precompute.md.
+pub const DEFAULT_RES: usize = 64;
+
+/// Near plane, as a fraction of ε: geometry closer to the eye than this is clipped.
+const NEAR_OVER_EPS: f64 = 0.01;
+const MARGIN: f64 = 1e-6;
+
+/// An orthonormal tangent frame (t, b) for unit n with t × b = n (Duff et al. 2017): branch-free
+/// but for the sign, continuous except across n.z = 0's sign change, deterministic.
+pub fn tangent_frame(n: DVec3) -> (DVec3, DVec3) {
+    let sign = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    let t = DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    let bt = DVec3::new(b, sign + n.y * n.y * a, -n.y);
+    (t, bt)
+}
+
+/// One face's camera: forward, right, up (gluLookAt's f, s, u).
+#[derive(Clone, Copy, Debug)]
+pub struct Face {
+    pub f: DVec3,
+    pub s: DVec3,
+    pub u: DVec3,
+}
+
+/// The five faces: front (f = n, up = b) then the sides +t, −t, +b, −b (up = n); right is
+/// f × up, exactly as gluLookAt builds it, so the lookup below and the rendering agree.
+pub fn faces(n: DVec3) -> [Face; 5] {
+    let (t, b) = tangent_frame(n);
+    let face = |f: DVec3, up: DVec3| {
+        let s = f.cross(up);
+        Face { f, s, u: s.cross(f) }
+    };
+    [face(n, b), face(t, n), face(-t, n), face(b, n), face(-b, n)]
+}
+
+struct FaceVs {
+    mvp: DMat4,
+}
+
+impl raster::VertexShader<0> for FaceVs {
+    type Vertex = DVec3;
+    #[inline]
+    fn shade(&self, p: &DVec3) -> VsOut<0> {
+        let c = self.mvp * p.extend(1.0);
+        VsOut { position: [c.x as f32, c.y as f32, c.z as f32, c.w as f32], varyings: [] }
+    }
+}
+
+/// The planes (through the eye, normals pointing inside) bounding each face's drawn region.
+fn face_planes(faces: &[Face; 5]) -> [[DVec3; 4]; 5] {
+    let mut out = [[DVec3::ZERO; 4]; 5];
+    for (k, fc) in faces.iter().enumerate() {
+        // ndc_x ≥ −1, ndc_x ≤ 1, ndc_y ≤ 1, and ndc_y ≥ −1 (front) or ≥ 0 (sides: up = n).
+        let bottom = if k == 0 { fc.u + fc.f } else { fc.u };
+        out[k] = [fc.s + fc.f, fc.f - fc.s, fc.f - fc.u, bottom];
+    }
+    out
+}
+
+/// Scratch for one thread: the stencil atlas and per-face vertex lists.
+pub struct Hemicube {
+    pub res: usize,
+    fb: Framebuffer,
+    lists: [Vec<DVec3>; 5],
+    indices: Vec<u32>,
+    stack: Vec<(u32, u8)>,
+    /// Triangles drawn (summed over faces) by the last call, for statistics.
+    pub last_drawn: usize,
+}
+
+impl Hemicube {
+    pub fn new(res: usize) -> Result<Hemicube, String> {
+        if res < 2 || res % 2 != 0 || res > 4096 {
+            return Err(format!("hemi-cube resolution must be even and in 2..=4096, got {res}"));
+        }
+        let fb = Framebuffer::new(res, 3 * res, Attachments::STENCIL).map_err(|e| e.0)?;
+        Ok(Hemicube { res, fb, lists: Default::default(), indices: vec![], stack: vec![], last_drawn: 0 })
+    }
+
+    /// Renders the hemi-cube at `eye` for normal `n` and writes V(s) (true = open) for every
+    /// sample direction into `vis` (directions with n·s ≤ 0 get false). `cull` = false sends
+    /// every triangle to every face (the brute-force reference of the tests).
+    pub fn visibility(
+        &mut self,
+        bvh: &Bvh,
+        eye: DVec3,
+        n: DVec3,
+        eps: f64,
+        far: f64,
+        samples: &[Sample],
+        cull: bool,
+        vis: &mut [bool],
+    ) {
+        let fcs = faces(n);
+        self.gather(bvh, eye, n, &fcs, cull);
+        self.render(eye, eps, far, &fcs);
+        self.lookup(n, &fcs, samples, vis);
+    }
+
+    fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, fcs: &[Face; 5], cull: bool) {
+        for l in &mut self.lists {
+            l.clear();
+        }
+        if bvh.is_empty() {
+            return;
+        }
+        if !cull {
+            for t in &bvh.tris {
+                for l in &mut self.lists {
+                    l.extend_from_slice(t);
+                }
+            }
+            return;
+        }
+        let planes = face_planes(fcs);
+        self.stack.clear();
+        self.stack.push((0, 0b11111));
+        while let Some((ni, mask)) = self.stack.pop() {
+            let node = &bvh.nodes[ni as usize];
+            // Farthest corner distance, for the margin.
+            let far_d = (node.lo - eye).abs().max((node.hi - eye).abs()).length();
+            let outside = |m: DVec3| -> bool {
+                // max over the box of m·(p − eye)
+                let p = DVec3::select(m.cmpge(DVec3::ZERO), node.hi, node.lo);
+                m.dot(p - eye) < -MARGIN * far_d
+            };
+            if outside(n) {
+                continue;
+            }
+            let mut m = mask;
+            for k in 0..5 {
+                if m & (1 << k) != 0 && planes[k].iter().any(|&pl| outside(pl)) {
+                    m &= !(1 << k);
+                }
+            }
+            if m == 0 {
+                continue;
+            }
+            if node.count == 0 {
+                self.stack.push((node.first + 1, m));
+                self.stack.push((node.first, m));
+                continue;
+            }
+            for &ti in &bvh.order[node.first as usize..(node.first + node.count) as usize] {
+                let tri = &bvh.tris[ti as usize];
+                let rel = [tri[0] - eye, tri[1] - eye, tri[2] - eye];
+                let tol = rel.map(|r| -MARGIN * r.length());
+                let out = |pl: DVec3| (0..3).all(|c| pl.dot(rel[c]) < tol[c]);
+                if out(n) {
+                    continue;
+                }
+                for k in 0..5 {
+                    if m & (1 << k) != 0 && !planes[k].iter().any(|&pl| out(pl)) {
+                        self.lists[k].extend_from_slice(tri);
+                    }
+                }
+            }
+        }
+    }
+
+    fn render(&mut self, eye: DVec3, eps: f64, far: f64, fcs: &[Face; 5]) {
+        let r = self.res;
+        self.fb.clear_stencil(0);
+        let proj = crate::math::perspective(std::f64::consts::FRAC_PI_2, 1.0, eps * NEAR_OVER_EPS, far.max(eps * 10.0));
+        let mut st = RasterState::new(r, 3 * r).with_stencil(StencilFace {
+            func: CompareFunc::Always,
+            reference: 1,
+            dppass: StencilOp::Replace,
+            ..Default::default()
+        });
+        st.color_mask = [false; 4];
+        let need = self.lists.iter().map(|l| l.len()).max().unwrap_or(0);
+        if self.indices.len() < need {
+            self.indices = (0..need as u32).collect();
+        }
+        self.last_drawn = 0;
+        for (k, fc) in fcs.iter().enumerate() {
+            let verts = &self.lists[k];
+            if verts.is_empty() {
+                continue;
+            }
+            let view = crate::math::look_at(eye, eye + fc.f, fc.u);
+            let (rf, half) = (r as f64, (r / 2) as i64);
+            if k == 0 {
+                st.viewport = Viewport { x: 0.0, y: 0.0, width: rf, height: rf };
+                st.scissor = Some(Rect { x: 0, y: 0, width: r as i64, height: r as i64 });
+            } else {
+                let y0 = r as i64 + (k as i64 - 1) * half;
+                st.viewport = Viewport { x: 0.0, y: (y0 - half) as f64, width: rf, height: rf };
+                st.scissor = Some(Rect { x: 0, y: y0, width: r as i64, height: half });
+            }
+            let vs = FaceVs { mvp: proj * view };
+            let idx = &self.indices[..verts.len()];
+            // Indices are in range by construction; a failure here is a bug, not bad input.
+            raster::draw(&mut self.fb, &st, &vs, &NoColor, verts, idx, Topology::Triangles, Exec::Serial)
+                .expect("hemi-cube draw with in-range indices");
+            self.last_drawn += verts.len() / 3;
+        }
+    }
+
+    /// The atlas pixel a direction (n·s > 0) lands in: the face with the largest component of
+    /// s along its forward axis, then (s·right, s·up)/(s·forward) to pixels.
+    #[inline]
+    pub fn pixel_of(&self, s: DVec3, fcs: &[Face; 5]) -> (usize, usize) {
+        let r = self.res;
+        let rf = r as f64;
+        let mut face = 0;
+        let mut best = s.dot(fcs[0].f);
+        for (k, fc) in fcs.iter().enumerate().skip(1) {
+            let d = s.dot(fc.f);
+            if d > best {
+                best = d;
+                face = k;
+            }
+        }
+        let fc = &fcs[face];
+        let px = |ndc: f64| (((ndc + 1.0) * 0.5 * rf) as i64).clamp(0, r as i64 - 1) as usize;
+        let (x, y) = (px(s.dot(fc.s) / best), px(s.dot(fc.u) / best));
+        if face == 0 {
+            (x, y)
+        } else {
+            let half = r / 2;
+            (x, r + (face - 1) * half + y.max(half) - half)
+        }
+    }
+
+    fn lookup(&self, n: DVec3, fcs: &[Face; 5], samples: &[Sample], vis: &mut [bool]) {
+        for (v, s) in vis.iter_mut().zip(samples) {
+            let s = DVec3::from(s.dir);
+            *v = if s.dot(n) > 0.0 {
+                let (x, y) = self.pixel_of(s, fcs);
+                self.fb.stencil_at(x, y) == 0
+            } else {
+                false
+            };
+        }
+    }
+
+    /// The stencil atlas (rows bottom to top), for tests and figures.
+    pub fn stencil(&self) -> Vec<u8> {
+        self.fb.read_stencil()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangent_frames_are_orthonormal() {
+        for n in [
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::X,
+            DVec3::new(0.3, -0.4, 0.866).normalize(),
+            DVec3::new(1e-9, 0.0, -1.0).normalize(),
+        ] {
+            let (t, b) = tangent_frame(n);
+            assert!((t.length() - 1.0).abs() < 1e-12 && (b.length() - 1.0).abs() < 1e-12);
+            assert!(t.dot(b).abs() < 1e-12 && t.dot(n).abs() < 1e-12);
+            assert!((t.cross(b) - n).length() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn face_cameras_follow_look_at() {
+        let n = DVec3::new(0.2, 0.5, -0.8).normalize();
+        for fc in faces(n) {
+            assert!((fc.s.cross(fc.u) + fc.f).length() < 1e-12, "right × up = back");
+        }
+    }
+
+    #[test]
+    fn pixel_mapping_matches_projection() {
+        // The centre of each face maps to its middle pixel.
+        let hc = Hemicube::new(8).unwrap();
+        let n = DVec3::Z;
+        let (t, _) = tangent_frame(n);
+        let fcs = faces(n);
+        assert_eq!(hc.pixel_of(n, &fcs), (4, 4));
+        let up = (t + n * 0.01).normalize();
+        let (x, y) = hc.pixel_of(up, &fcs);
+        assert_eq!((x, y), (4, 8), "just above the horizon on the +t face: its first row");
+    }
+}

@@ -1,0 +1,131 @@
+//! The precompute (PAPER.md §2.1.6–2.1.7, §3.2): per-vertex shadowed transfer from hemi-cube
+//! visibility rendered on the reference rasterizer (hemicube.rs), an exact ray-cast oracle
+//! (raycast.rs over bvh.rs), the projection of eq 13-2 (transfer.rs), and the integrity-checked
+//! coefficient file (coeffs.rs) with .npy exports (npy.rs).
+
+pub mod bvh;
+pub mod coeffs;
+pub mod hemicube;
+pub mod npy;
+pub mod raycast;
+pub mod transfer;
+
+use glam::DVec3;
+
+use crate::scene::Scene;
+
+/// ε, the eye's offset along the vertex normal, as a fraction of the scene's bounding-box
+/// diagonal (docs/precompute.md says how it was chosen).
+pub const DEFAULT_EPSILON: f64 = 1e-4;
+
+/// The BVH over every triangle of the scene (all objects occlude, whether or not they receive
+/// transfer).
+pub fn scene_bvh(scene: &Scene) -> bvh::Bvh {
+    let mut tris = Vec::with_capacity(scene.triangle_count());
+    for o in &scene.objects {
+        for t in &o.mesh.indices {
+            tris.push(t.map(|i| DVec3::from(o.mesh.positions[i as usize])));
+        }
+    }
+    bvh::Bvh::build(tris)
+}
+
+/// What to precompute.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub samples: usize,
+    pub bands: usize,
+    pub seed: u64,
+    pub method: transfer::Method,
+    /// ε as a fraction of the scene diagonal.
+    pub epsilon: f64,
+}
+
+impl Options {
+    /// The scene's `[precompute]` settings.
+    pub fn from_scene(scene: &Scene) -> Options {
+        let s = &scene.settings;
+        let method = match s.visibility {
+            crate::scene::Visibility::Hemicube => transfer::Method::Hemicube { res: s.hemicube_res },
+            crate::scene::Visibility::Raycast => transfer::Method::Raycast,
+        };
+        Options { samples: s.samples, bands: s.bands, seed: s.seed, method, epsilon: s.epsilon }
+    }
+}
+
+/// One object's result.
+pub struct ObjectTransfer {
+    pub object: usize,
+    pub file: coeffs::CoeffFile,
+}
+
+/// Wall times of the phases, in seconds.
+#[derive(Clone, Debug, Default)]
+pub struct Timings {
+    pub table: f64,
+    pub bvh: f64,
+    pub transfer: f64,
+}
+
+/// Computes the transfer of every object whose `transfer` is not `none` (objects without SH
+/// get none: the frame plan leaves them out), with all objects occluding.
+pub fn precompute(
+    scene: &Scene,
+    opts: &Options,
+    on_vertex: &(dyn Fn() + Sync),
+) -> Result<(Vec<ObjectTransfer>, Timings, transfer::TransferStats), String> {
+    use crate::scene::TransferKind;
+    use std::time::Instant;
+    if opts.samples == 0 || opts.bands == 0 || opts.bands > 32 {
+        return Err(format!("samples must be ≥ 1 and bands in 1..=32 (got {} and {})", opts.samples, opts.bands));
+    }
+    if opts.samples.saturating_mul(opts.bands * opts.bands) > 200_000_000 {
+        return Err(format!(
+            "{} samples × {} coefficients is too large a table",
+            opts.samples,
+            opts.bands * opts.bands
+        ));
+    }
+    let mut timings = Timings::default();
+    let t0 = Instant::now();
+    let table = crate::sh::ShTable::new(crate::sh::SampleSet::stratified(opts.samples, opts.seed), opts.bands);
+    timings.table = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let bvh = scene_bvh(scene);
+    timings.bvh = t1.elapsed().as_secs_f64();
+    let diag = scene.diagonal();
+    let eps = opts.epsilon * diag;
+    let stats = transfer::TransferStats::default();
+    let t2 = Instant::now();
+    let mut out = vec![];
+    for (i, o) in scene.objects.iter().enumerate() {
+        let method = match o.transfer {
+            TransferKind::None => continue,
+            TransferKind::Unshadowed => transfer::Method::Unshadowed,
+            TransferKind::Shadowed => opts.method,
+        };
+        let inp = transfer::TransferInput { table: &table, bvh: &bvh, method, eps, far: 2.0 * diag, cull: true };
+        let q = transfer::compute(&inp, &o.mesh.positions, &o.mesh.normals, &stats, on_vertex)?;
+        let (visibility, res) = match method {
+            transfer::Method::Hemicube { res } => (0, res as u32),
+            transfer::Method::Raycast => (1, 0),
+            transfer::Method::Unshadowed => (2, 0),
+        };
+        let header = coeffs::Header {
+            bands: opts.bands as u32,
+            vertices: o.mesh.positions.len() as u64,
+            samples: opts.samples as u64,
+            seed: opts.seed,
+            visibility,
+            hemicube_res: res,
+            epsilon: eps,
+            fingerprint: coeffs::fingerprint(&o.mesh.positions, &o.mesh.normals, &o.transform),
+        };
+        out.push(ObjectTransfer {
+            object: i,
+            file: coeffs::CoeffFile { header, coeffs: q.iter().map(|&c| c as f32).collect() },
+        });
+    }
+    timings.transfer = t2.elapsed().as_secs_f64();
+    Ok((out, timings, stats))
+}

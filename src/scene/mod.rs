@@ -1,0 +1,358 @@
+//! The scene: what is drawn and what receives transfer, read from a TOML file
+//! (docs/scene.md). This is the first stage of the one-way flow scene → precompute → frame plan
+//! → passes → image; everything later receives a loaded `Scene` and never reads files itself.
+
+pub mod mesh;
+pub mod procedural;
+
+use std::path::{Path, PathBuf};
+
+use glam::{DMat4, DQuat, DVec3};
+use serde::Deserialize;
+
+pub use mesh::{Mesh, MeshError};
+
+/// Which transfer an object receives (PAPER.md eq 13-2).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TransferKind {
+    /// V from the hemi-cube (or ray casting): self- and inter-object shadows.
+    Shadowed,
+    /// V ≡ 1: the clamped cosine only.
+    Unshadowed,
+    /// No SH lighting, no precompute.
+    #[default]
+    None,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Visibility {
+    #[default]
+    Hemicube,
+    Raycast,
+}
+
+/// `[precompute]`: the defaults of `prtref precompute` for this scene.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PrecomputeSettings {
+    pub samples: usize,
+    pub bands: usize,
+    pub seed: u64,
+    pub visibility: Visibility,
+    pub hemicube_res: usize,
+    /// The eye's offset along the normal, as a fraction of the scene's bounding-box diagonal.
+    pub epsilon: f64,
+}
+
+impl Default for PrecomputeSettings {
+    fn default() -> Self {
+        PrecomputeSettings {
+            samples: crate::sh::PAPER_SAMPLES,
+            bands: 4,
+            seed: crate::sh::DEFAULT_SEED,
+            visibility: Visibility::Hemicube,
+            hemicube_res: crate::prt::hemicube::DEFAULT_RES,
+            epsilon: crate::prt::DEFAULT_EPSILON,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransformSpec {
+    /// Centre the bounding box on the origin and scale uniformly so its largest side is this.
+    pub fit: Option<f64>,
+    pub scale: Option<f64>,
+    /// Axis x, y, z and angle in degrees.
+    pub rotate: Option<[f64; 4]>,
+    pub translate: Option<[f64; 3]>,
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum Procedural {
+    /// The paper's floor: divisions² quads in a y = const plane.
+    Floor {
+        #[serde(default = "default_floor_size")]
+        size: f64,
+        #[serde(default = "default_floor_divisions")]
+        divisions: usize,
+        /// Height of the floor; or `below` = an object's name: just under its lowest point.
+        y: Option<f64>,
+        below: Option<String>,
+        /// Gap under `below`'s lowest point, as a fraction of that object's bounding-box diagonal.
+        #[serde(default = "default_floor_gap")]
+        gap: f64,
+        #[serde(default)]
+        center: [f64; 2],
+    },
+    Box {
+        min: [f64; 3],
+        max: [f64; 3],
+        #[serde(default)]
+        inward: bool,
+    },
+    Well {
+        radius: f64,
+        depth: f64,
+        outer: f64,
+        #[serde(default = "default_segments")]
+        segments: usize,
+    },
+}
+
+fn default_floor_size() -> f64 {
+    2.0
+}
+fn default_floor_divisions() -> usize {
+    64
+}
+fn default_floor_gap() -> f64 {
+    1e-3
+}
+fn default_segments() -> usize {
+    64
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    pub name: String,
+    pub mesh: Option<String>,
+    pub procedural: Option<Procedural>,
+    #[serde(default)]
+    pub transform: TransformSpec,
+    #[serde(default)]
+    pub transfer: TransferKind,
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default)]
+    pub precompute: PrecomputeSettings,
+    #[serde(rename = "object", default)]
+    pub objects: Vec<ObjectSpec>,
+}
+
+/// An object placed in the world.
+#[derive(Clone, Debug)]
+pub struct Object {
+    pub name: String,
+    /// World-space mesh (the transform applied).
+    pub mesh: Mesh,
+    pub transform: DMat4,
+    pub transfer: TransferKind,
+    /// Where the geometry came from (a file path or "procedural floor").
+    pub source: String,
+}
+
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub path: PathBuf,
+    pub settings: PrecomputeSettings,
+    pub objects: Vec<Object>,
+}
+
+fn transform_of(spec: &TransformSpec, mesh: &Mesh, what: &str) -> Result<DMat4, String> {
+    let mut m = DMat4::IDENTITY;
+    if let Some(fit) = spec.fit {
+        if !(fit > 0.0 && fit.is_finite()) {
+            return Err(format!("{what}: transform.fit must be positive, got {fit}"));
+        }
+        let (lo, hi) = mesh.bounds();
+        let (lo, hi) = (DVec3::from(lo), DVec3::from(hi));
+        let ext = (hi - lo).max_element();
+        let s = if ext > 0.0 { fit / ext } else { 1.0 };
+        m = DMat4::from_scale(DVec3::splat(s)) * DMat4::from_translation(-(lo + hi) * 0.5);
+    }
+    if let Some(s) = spec.scale {
+        if !(s != 0.0 && s.is_finite()) {
+            return Err(format!("{what}: transform.scale must be finite and non-zero, got {s}"));
+        }
+        m = DMat4::from_scale(DVec3::splat(s)) * m;
+    }
+    if let Some([x, y, z, deg]) = spec.rotate {
+        let axis = DVec3::new(x, y, z);
+        if !(axis.length() > 0.0 && axis.is_finite() && deg.is_finite()) {
+            return Err(format!("{what}: transform.rotate needs a non-zero axis and a finite angle"));
+        }
+        m = DMat4::from_quat(DQuat::from_axis_angle(axis.normalize(), deg.to_radians())) * m;
+    }
+    if let Some(t) = spec.translate {
+        if !t.iter().all(|c| c.is_finite()) {
+            return Err(format!("{what}: transform.translate must be finite"));
+        }
+        m = DMat4::from_translation(DVec3::from(t)) * m;
+    }
+    Ok(m)
+}
+
+impl Scene {
+    /// Reads and loads a scene file: every error names the file, and the object or key.
+    pub fn load(path: &Path) -> Result<Scene, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let file: SceneFile = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Scene::from_file(file, path, &base)
+    }
+
+    pub fn from_file(file: SceneFile, path: &Path, base: &Path) -> Result<Scene, String> {
+        let p = path.display();
+        let s = &file.precompute;
+        if s.samples == 0
+            || s.bands == 0
+            || s.bands > 32
+            || s.hemicube_res < 2
+            || s.hemicube_res > 4096
+            || s.hemicube_res % 2 != 0
+        {
+            return Err(format!(
+                "{p}: [precompute] needs samples ≥ 1, bands in 1..=32 and an even hemicube_res in 2..=4096"
+            ));
+        }
+        if !(s.epsilon > 0.0 && s.epsilon < 0.1) {
+            return Err(format!("{p}: [precompute] epsilon must be in (0, 0.1), got {}", s.epsilon));
+        }
+        if file.objects.is_empty() {
+            return Err(format!("{p}: the scene has no [[object]]"));
+        }
+        let mut objects: Vec<Object> = vec![];
+        // Floors placed `below` another object are built once that object exists.
+        let mut order: Vec<&ObjectSpec> = file
+            .objects
+            .iter()
+            .filter(|o| !matches!(&o.procedural, Some(Procedural::Floor { below: Some(_), .. })))
+            .collect();
+        order.extend(
+            file.objects.iter().filter(|o| matches!(&o.procedural, Some(Procedural::Floor { below: Some(_), .. }))),
+        );
+        for spec in order {
+            let what = format!("{p}: object '{}'", spec.name);
+            if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                return Err(format!("{what}: names may use only letters, digits, '_' and '-'"));
+            }
+            if file.objects.iter().filter(|o| o.name == spec.name).count() > 1 {
+                return Err(format!("{what}: the name is used twice"));
+            }
+            let (mesh, source) = match (&spec.mesh, &spec.procedural) {
+                (Some(m), None) => {
+                    let f = mesh::find_mesh(m, base).map_err(|e| format!("{what}: {e}"))?;
+                    (Mesh::load_obj(&f).map_err(|e| format!("{what}: {e}"))?, f.display().to_string())
+                }
+                (None, Some(proc_)) => {
+                    (build_procedural(proc_, &objects).map_err(|e| format!("{what}: {e}"))?, "procedural".to_string())
+                }
+                _ => return Err(format!("{what}: give exactly one of 'mesh' and 'procedural'")),
+            };
+            let transform = transform_of(&spec.transform, &mesh, &what)?;
+            let mesh = mesh.transformed(&transform);
+            objects.push(Object { name: spec.name.clone(), mesh, transform, transfer: spec.transfer, source });
+        }
+        // Keep the file's order.
+        objects.sort_by_key(|o| file.objects.iter().position(|s| s.name == o.name));
+        Ok(Scene { path: path.to_path_buf(), settings: file.precompute.clone(), objects })
+    }
+
+    /// The scene's bounding-box diagonal (the unit of ε).
+    pub fn diagonal(&self) -> f64 {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for o in &self.objects {
+            let (a, b) = o.mesh.bounds();
+            lo = lo.min(DVec3::from(a));
+            hi = hi.max(DVec3::from(b));
+        }
+        (hi - lo).length()
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.objects.iter().map(|o| o.mesh.indices.len()).sum()
+    }
+}
+
+fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
+    match p {
+        Procedural::Floor { size, divisions, y, below, gap, center } => {
+            let y = match (y, below) {
+                (Some(y), None) => *y,
+                (None, Some(name)) => {
+                    let o = placed
+                        .iter()
+                        .find(|o| &o.name == name)
+                        .ok_or_else(|| format!("floor below '{name}': no such object"))?;
+                    let (lo, hi) = o.mesh.bounds();
+                    let diag = (DVec3::from(hi) - DVec3::from(lo)).length();
+                    lo[1] - gap * diag
+                }
+                (None, None) => 0.0,
+                (Some(_), Some(_)) => return Err("floor: give 'y' or 'below', not both".into()),
+            };
+            procedural::floor(*size, *divisions, y, center[0], center[1]).map_err(|e| e.0)
+        }
+        Procedural::Box { min, max, inward } => procedural::boxed(*min, *max, *inward).map_err(|e| e.0),
+        Procedural::Well { radius, depth, outer, segments } => {
+            procedural::well(*radius, *depth, *outer, *segments).map_err(|e| e.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(text: &str) -> Result<Scene, String> {
+        let file: SceneFile = toml::from_str(text).map_err(|e| e.to_string())?;
+        Scene::from_file(file, Path::new("test.toml"), Path::new("."))
+    }
+
+    #[test]
+    fn floor_below_an_object() {
+        let s = scene(
+            r#"
+            [[object]]
+            name = "floor"
+            procedural = { kind = "floor", below = "cube", gap = 0.01 }
+            [[object]]
+            name = "cube"
+            procedural = { kind = "box", min = [0, 1, 0], max = [1, 2, 1] }
+            transfer = "shadowed"
+            transform = { translate = [0, 0.5, 0] }
+            "#,
+        )
+        .unwrap();
+        assert_eq!(s.objects[0].name, "floor");
+        let y = s.objects[0].mesh.positions[0][1];
+        assert!((y - (1.5 - 0.01 * 3f64.sqrt())).abs() < 1e-12, "{y}");
+        assert_eq!(s.objects[1].transfer, TransferKind::Shadowed);
+        assert_eq!(s.objects[0].transfer, TransferKind::None);
+    }
+
+    #[test]
+    fn errors_name_the_problem() {
+        let e = scene("[[object]]\nname = \"a\"\nmesh = \"x.obj\"\ncolour = 1\n").unwrap_err();
+        assert!(e.contains("colour"), "{e}");
+        let e = scene("[[object]]\nname = \"a\"\nmesh = \"/nonexistent.obj\"\n").unwrap_err();
+        assert!(e.contains("object 'a'") && e.contains("not found"), "{e}");
+        let e = scene("[[object]]\nname = \"a\"\n").unwrap_err();
+        assert!(e.contains("exactly one"), "{e}");
+        let e = scene("[precompute]\nbands = 0\n[[object]]\nname = \"a\"\nprocedural = { kind = \"floor\" }\n")
+            .unwrap_err();
+        assert!(e.contains("bands"), "{e}");
+        let e = scene("[[object]]\nname = \"a b\"\nprocedural = { kind = \"floor\" }\n").unwrap_err();
+        assert!(e.contains("letters"), "{e}");
+        let e = scene("[[object]]\nname = \"a\"\nprocedural = { kind = \"floor\", below = \"zz\" }\n").unwrap_err();
+        assert!(e.contains("zz"), "{e}");
+        let e =
+            scene("[[object]]\nname = \"a\"\ntransfer = \"maybe\"\nprocedural = { kind = \"floor\" }\n").unwrap_err();
+        assert!(e.contains("maybe"), "{e}");
+    }
+
+    #[test]
+    fn fit_scales_the_largest_side() {
+        let s = scene("[[object]]\nname = \"a\"\nprocedural = { kind = \"box\", min = [0, 0, 0], max = [4, 2, 1] }\ntransform = { fit = 1.0 }\n").unwrap();
+        let (lo, hi) = s.objects[0].mesh.bounds();
+        assert!((hi[0] - lo[0] - 1.0).abs() < 1e-12 && (lo[0] + 0.5).abs() < 1e-12);
+    }
+}
