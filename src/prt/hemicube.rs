@@ -30,8 +30,9 @@ use crate::sh::sampling::Sample;
 /// measurements in docs/precompute.md.
 pub const DEFAULT_RES: usize = 64;
 
-/// Near plane, as a fraction of ε: geometry closer to the eye than this is clipped.
-const NEAR_OVER_EPS: f64 = 0.01;
+/// Near plane, as a fraction of ε: geometry closer to the eye than this is clipped (the ray
+/// caster ignores hits closer than the same distance).
+pub const NEAR_OVER_EPS: f64 = 0.01;
 const MARGIN: f64 = 1e-6;
 
 /// An orthonormal tangent frame (t, b) for unit n with t × b = n (Duff et al. 2017): branch-free

@@ -89,8 +89,10 @@ impl Ray {
     }
 }
 
-/// Whether the ray hits anything (any-hit query, for visibility).
-pub fn occluded(bvh: &Bvh, ray: &Ray, stack: &mut Vec<u32>) -> bool {
+/// Whether the ray hits anything farther than `tmin` (any-hit query, for visibility). `tmin`
+/// plays the part of the hemi-cube's near plane: a surface the offset eye lies on (the ray
+/// starts in its plane) reports t ≈ 0 from rounding and must not count.
+pub fn occluded(bvh: &Bvh, ray: &Ray, tmin: f64, stack: &mut Vec<u32>) -> bool {
     if bvh.is_empty() {
         return false;
     }
@@ -103,7 +105,7 @@ pub fn occluded(bvh: &Bvh, ray: &Ray, stack: &mut Vec<u32>) -> bool {
         }
         if n.count > 0 {
             for &t in &bvh.order[n.first as usize..(n.first + n.count) as usize] {
-                if ray.hit_triangle(&bvh.tris[t as usize]).is_some() {
+                if ray.hit_triangle(&bvh.tris[t as usize]).is_some_and(|t| t > tmin) {
                     return true;
                 }
             }

@@ -85,7 +85,7 @@ pub fn vertex_visibility(
                 let d = DVec3::from(s.dir);
                 *v = if d.dot(n) > 0.0 {
                     rays += 1;
-                    !occluded(inp.bvh, &Ray::new(eye, d), stack)
+                    !occluded(inp.bvh, &Ray::new(eye, d), inp.eps * super::hemicube::NEAR_OVER_EPS, stack)
                 } else {
                     false
                 };
