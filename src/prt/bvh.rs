@@ -20,9 +20,9 @@ pub struct Node {
 
 pub struct Bvh {
     pub nodes: Vec<Node>,
-    /// Triangle ids in leaf order.
+    /// The original id of each stored triangle (leaf order).
     pub order: Vec<u32>,
-    /// Triangle corners, by triangle id.
+    /// Triangle corners in leaf order: a leaf holds tris[first..first + count].
     pub tris: Vec<[DVec3; 3]>,
 }
 
@@ -75,6 +75,9 @@ impl Bvh {
             stack.push((left + 1, mid, e));
             stack.push((left, s, mid));
         }
+        // Store the triangles in leaf order, so a walk reads them from consecutive memory;
+        // `order` keeps the original ids.
+        let tris = order.iter().map(|&t| tris[t as usize]).collect();
         Bvh { nodes, order, tris }
     }
 
@@ -106,9 +109,9 @@ mod tests {
             let n = bvh.nodes[ni];
             assert!(n.lo.cmpge(plo).all() && n.hi.cmple(phi).all(), "child box inside parent");
             if n.count > 0 {
-                for &t in &bvh.order[n.first as usize..(n.first + n.count) as usize] {
-                    seen[t as usize] += 1;
-                    for p in &bvh.tris[t as usize] {
+                for k in n.first as usize..(n.first + n.count) as usize {
+                    seen[bvh.order[k] as usize] += 1;
+                    for p in &bvh.tris[k] {
                         assert!(p.cmpge(n.lo).all() && p.cmple(n.hi).all());
                     }
                 }

@@ -89,12 +89,12 @@ fn face_planes(faces: &[Face; 5]) -> [[DVec3; 4]; 5] {
     out
 }
 
-/// Scratch for one thread: the stencil atlas and per-face vertex lists.
+/// Scratch for one thread: the stencil atlas and per-face corner index lists (into the BVH's
+/// triangle corners, three per triangle).
 pub struct Hemicube {
     pub res: usize,
     fb: Framebuffer,
-    lists: [Vec<DVec3>; 5],
-    indices: Vec<u32>,
+    lists: [Vec<u32>; 5],
     stack: Vec<(u32, u8)>,
     /// Triangles drawn (summed over faces) by the last call, for statistics.
     pub last_drawn: usize,
@@ -106,7 +106,7 @@ impl Hemicube {
             return Err(format!("hemi-cube resolution must be even and in 2..=4096, got {res}"));
         }
         let fb = Framebuffer::new(res, 3 * res, Attachments::STENCIL).map_err(|e| e.0)?;
-        Ok(Hemicube { res, fb, lists: Default::default(), indices: vec![], stack: vec![], last_drawn: 0 })
+        Ok(Hemicube { res, fb, lists: Default::default(), stack: vec![], last_drawn: 0 })
     }
 
     /// Renders the hemi-cube at `eye` for normal `n` and writes V(s) (true = open) for every
@@ -125,7 +125,7 @@ impl Hemicube {
     ) {
         let fcs = faces(n);
         self.gather(bvh, eye, n, &fcs, cull);
-        self.render(eye, eps, far, &fcs);
+        self.render(bvh, eye, eps, far, &fcs);
         self.lookup(n, &fcs, samples, vis);
     }
 
@@ -137,13 +137,12 @@ impl Hemicube {
             return;
         }
         if !cull {
-            for t in &bvh.tris {
-                for l in &mut self.lists {
-                    l.extend_from_slice(t);
-                }
+            for l in &mut self.lists {
+                l.extend(0..3 * bvh.tris.len() as u32);
             }
             return;
         }
+        let (t, b) = tangent_frame(n);
         let planes = face_planes(fcs);
         self.stack.clear();
         self.stack.push((0, 0b11111));
@@ -173,24 +172,38 @@ impl Hemicube {
                 self.stack.push((node.first, m));
                 continue;
             }
-            for &ti in &bvh.order[node.first as usize..(node.first + node.count) as usize] {
+            for ti in node.first..node.first + node.count {
                 let tri = &bvh.tris[ti as usize];
-                let rel = [tri[0] - eye, tri[1] - eye, tri[2] - eye];
-                let tol = rel.map(|r| -MARGIN * r.length());
-                let out = |pl: DVec3| (0..3).all(|c| pl.dot(rel[c]) < tol[c]);
-                if out(n) {
+                // Corners in the tangent frame: (along t, along b, along n) and the margin.
+                let mut loc = [[0.0f64; 4]; 3];
+                for c in 0..3 {
+                    let r = tri[c] - eye;
+                    loc[c] = [r.dot(t), r.dot(b), r.dot(n), -MARGIN * r.length()];
+                }
+                // Wholly outside a plane (by the margin at every corner) → cannot cover a centre.
+                let out = |f: &dyn Fn(&[f64; 4]) -> f64| loc.iter().all(|l| f(l) < l[3]);
+                if out(&|l| l[2]) {
                     continue;
                 }
+                // The faces' planes in these coordinates (see face_planes): front (c ≥ |a|,
+                // c ≥ |b|) and the sides +t, −t, +b, −b (forward ≥ |right|, forward ≥ n, n ≥ 0).
+                let keep = [
+                    !(out(&|l| l[2] + l[0]) || out(&|l| l[2] - l[0]) || out(&|l| l[2] - l[1]) || out(&|l| l[2] + l[1])),
+                    !(out(&|l| l[0] - l[1]) || out(&|l| l[0] + l[1]) || out(&|l| l[0] - l[2])),
+                    !(out(&|l| -l[0] + l[1]) || out(&|l| -l[0] - l[1]) || out(&|l| -l[0] - l[2])),
+                    !(out(&|l| l[1] + l[0]) || out(&|l| l[1] - l[0]) || out(&|l| l[1] - l[2])),
+                    !(out(&|l| -l[1] - l[0]) || out(&|l| -l[1] + l[0]) || out(&|l| -l[1] - l[2])),
+                ];
                 for k in 0..5 {
-                    if m & (1 << k) != 0 && !planes[k].iter().any(|&pl| out(pl)) {
-                        self.lists[k].extend_from_slice(tri);
+                    if m & (1 << k) != 0 && keep[k] {
+                        self.lists[k].extend_from_slice(&[3 * ti, 3 * ti + 1, 3 * ti + 2]);
                     }
                 }
             }
         }
     }
 
-    fn render(&mut self, eye: DVec3, eps: f64, far: f64, fcs: &[Face; 5]) {
+    fn render(&mut self, bvh: &Bvh, eye: DVec3, eps: f64, far: f64, fcs: &[Face; 5]) {
         let r = self.res;
         self.fb.clear_stencil(0);
         let proj = crate::math::perspective(std::f64::consts::FRAC_PI_2, 1.0, eps * NEAR_OVER_EPS, far.max(eps * 10.0));
@@ -201,14 +214,11 @@ impl Hemicube {
             ..Default::default()
         });
         st.color_mask = [false; 4];
-        let need = self.lists.iter().map(|l| l.len()).max().unwrap_or(0);
-        if self.indices.len() < need {
-            self.indices = (0..need as u32).collect();
-        }
         self.last_drawn = 0;
+        let corners = bvh.tris.as_flattened();
         for (k, fc) in fcs.iter().enumerate() {
-            let verts = &self.lists[k];
-            if verts.is_empty() {
+            let idx = &self.lists[k];
+            if idx.is_empty() {
                 continue;
             }
             let view = crate::math::look_at(eye, eye + fc.f, fc.u);
@@ -222,11 +232,10 @@ impl Hemicube {
                 st.scissor = Some(Rect { x: 0, y: y0, width: r as i64, height: half });
             }
             let vs = FaceVs { mvp: proj * view };
-            let idx = &self.indices[..verts.len()];
             // Indices are in range by construction; a failure here is a bug, not bad input.
-            raster::draw(&mut self.fb, &st, &vs, &NoColor, verts, idx, Topology::Triangles, Exec::Serial)
+            raster::draw(&mut self.fb, &st, &vs, &NoColor, corners, idx, Topology::Triangles, Exec::Serial)
                 .expect("hemi-cube draw with in-range indices");
-            self.last_drawn += verts.len() / 3;
+            self.last_drawn += idx.len() / 3;
         }
     }
 

@@ -104,8 +104,8 @@ pub fn occluded(bvh: &Bvh, ray: &Ray, tmin: f64, stack: &mut Vec<u32>) -> bool {
             continue;
         }
         if n.count > 0 {
-            for &t in &bvh.order[n.first as usize..(n.first + n.count) as usize] {
-                if ray.hit_triangle(&bvh.tris[t as usize]).is_some_and(|t| t > tmin) {
+            for tri in &bvh.tris[n.first as usize..(n.first + n.count) as usize] {
+                if ray.hit_triangle(tri).is_some_and(|t| t > tmin) {
                     return true;
                 }
             }

@@ -220,6 +220,18 @@ fn assemble_triangle<const V: usize>(
         return true;
     }
     let mask = codes[0] | codes[1] | codes[2];
+    if mask == 0 && state.polygon_mode == state::PolygonMode::Fill {
+        // The common case, without the polygon arrays: inside every plane, one triangle.
+        let (Some(a), Some(b), Some(c)) =
+            (to_window(&cv[0], &state.viewport), to_window(&cv[1], &state.viewport), to_window(&cv[2], &state.viewport))
+        else {
+            return true;
+        };
+        if let Some(t) = setup_triangle([a, b, c], &flat, state.cull, state.front_face, state.polygon_offset, clamp) {
+            out.push(Prim::Tri(t));
+        }
+        return true;
+    }
     let Some((poly, n)) = window_poly(cv, mask, &state.viewport) else { return true };
     let poly = &poly[..n];
     // Facing is decided once for the whole clipped polygon (its doubled area is the sum of its
@@ -328,11 +340,23 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     }
     let parallel = exec == Exec::Parallel && rayon::current_num_threads() > 1;
 
-    // 1. Vertex shading.
-    let outs: Vec<VsOut<V>> = if parallel && vertices.len() >= 4096 {
+    // 1. Vertex shading. When the indices touch fewer vertices than the buffer holds, each
+    // referenced vertex is shaded where it is used instead of shading the whole buffer (the
+    // shader is a pure function, so the outputs are the same).
+    let sparse = indices.len() < vertices.len();
+    let outs: Vec<VsOut<V>> = if sparse {
+        indices.iter().map(|&i| vs.shade(&vertices[i as usize])).collect()
+    } else if parallel && vertices.len() >= 4096 {
         vertices.par_iter().map(|v| vs.shade(v)).collect()
     } else {
         vertices.iter().map(|v| vs.shade(v)).collect()
+    };
+    let sequential: Vec<u32>;
+    let indices = if sparse {
+        sequential = (0..indices.len() as u32).collect();
+        &sequential[..]
+    } else {
+        indices
     };
 
     // 2–4. Assembly, clipping, setup and binning, in chunks of consecutive primitives. Each
