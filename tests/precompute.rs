@@ -217,3 +217,23 @@ fn one_and_two_threads_give_identical_coefficients() {
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{m:?}");
     }
 }
+
+/// Self-shadow acne: on a convex, smooth sphere nothing but the sky is visible, so with the
+/// default ε the shadowed transfer must equal the unshadowed one at every vertex.
+#[test]
+fn no_self_shadow_acne_on_a_convex_surface() {
+    let s = procedural::sphere(1.0, 24, 48).unwrap();
+    let bvh = bvh_of(&[&s]);
+    let table = ShTable::new(SampleSet::stratified(2_500, 6), 4);
+    let diag = 2.0 * 3f64.sqrt();
+    let eps = prtref::prt::DEFAULT_EPSILON * diag;
+    let stats = TransferStats::default();
+    for m in [Method::Hemicube { res: 64 }, Method::Raycast] {
+        let inp = TransferInput { table: &table, bvh: &bvh, method: m, eps, far: 10.0, cull: true };
+        let shadowed = transfer::compute(&inp, &s.positions, &s.normals, &stats, &|| {}).unwrap();
+        let inp = TransferInput { method: Method::Unshadowed, ..inp };
+        let open = transfer::compute(&inp, &s.positions, &s.normals, &stats, &|| {}).unwrap();
+        let bad = shadowed.chunks(16).zip(open.chunks(16)).filter(|(a, b)| a != b).count();
+        assert_eq!(bad, 0, "{m:?}: {bad} of {} vertices lose light on a convex sphere", s.positions.len());
+    }
+}

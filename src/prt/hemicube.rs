@@ -178,7 +178,10 @@ impl Hemicube {
                 let mut loc = [[0.0f64; 4]; 3];
                 for c in 0..3 {
                     let r = tri[c] - eye;
-                    loc[c] = [r.dot(t), r.dot(b), r.dot(n), -MARGIN * r.length()];
+                    // The L1 norm bounds the length from above: a wider, still safe margin
+                    // without a square root.
+                    let l1 = r.x.abs() + r.y.abs() + r.z.abs();
+                    loc[c] = [r.dot(t), r.dot(b), r.dot(n), -MARGIN * l1];
                 }
                 // Wholly outside a plane (by the margin at every corner) → cannot cover a centre.
                 let out = |f: &dyn Fn(&[f64; 4]) -> f64| loc.iter().all(|l| f(l) < l[3]);

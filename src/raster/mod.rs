@@ -222,9 +222,11 @@ fn assemble_triangle<const V: usize>(
     let mask = codes[0] | codes[1] | codes[2];
     if mask == 0 && state.polygon_mode == state::PolygonMode::Fill {
         // The common case, without the polygon arrays: inside every plane, one triangle.
-        let (Some(a), Some(b), Some(c)) =
-            (to_window(&cv[0], &state.viewport), to_window(&cv[1], &state.viewport), to_window(&cv[2], &state.viewport))
-        else {
+        let (Some(a), Some(b), Some(c)) = (
+            to_window(&cv[0], &state.viewport),
+            to_window(&cv[1], &state.viewport),
+            to_window(&cv[2], &state.viewport),
+        ) else {
             return true;
         };
         if let Some(t) = setup_triangle([a, b, c], &flat, state.cull, state.front_face, state.polygon_offset, clamp) {

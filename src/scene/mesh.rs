@@ -11,7 +11,9 @@
 //!   averaged), else angle-weighted (Thürmer & Wüthrich 1998): each face adds its unit normal
 //!   times the corner angle. Angle weighting does not depend on how a surface is triangulated,
 //!   which area weighting does, and that matters at folds, where ε and the normal decide
-//!   whether neighbouring faces shadow the vertex.
+//!   whether neighbouring faces shadow the vertex. Where the weighted sum cancels (a vertex on a
+//!   non-manifold fold, as decimated scans have: nefertiti-16k.obj has one), the vertex takes the
+//!   normal of its largest incident face, and `fallback_normals` counts it.
 //! - Bad input is an error naming the file and the line or element: unparsable or non-finite
 //!   numbers, out-of-range indices, no triangles, zero-length normals.
 
@@ -32,6 +34,8 @@ pub struct Mesh {
     pub corner_uvs: Option<Vec<[f32; 2]>>,
     /// Faces dropped as degenerate.
     pub dropped_faces: usize,
+    /// Vertices whose weighted normal cancelled and which took their largest face's normal.
+    pub fallback_normals: usize,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -239,6 +243,19 @@ impl Mesh {
         let indices: Vec<[u32; 3]> = kept.iter().map(|t| t.map(|i| used[i as usize])).collect();
 
         let mut acc = vec![DVec3::ZERO; positions.len()];
+        // The unit normal of each vertex's largest incident face: the fallback where the
+        // weighted sum cancels (non-manifold folds, as decimated scans have).
+        let mut largest = vec![(0.0f64, DVec3::ZERO); positions.len()];
+        for t in &indices {
+            let p = t.map(|i| DVec3::from(positions[i as usize]));
+            let c = (p[1] - p[0]).cross(p[2] - p[0]);
+            let a = c.length();
+            for &i in t {
+                if a > largest[i as usize].0 {
+                    largest[i as usize] = (a, c / a);
+                }
+            }
+        }
         match &corner_normals {
             Some(cn) => {
                 for (t, &f) in indices.iter().zip(&kept_corners) {
@@ -260,20 +277,20 @@ impl Mesh {
             }
         }
         let mut normals = Vec::with_capacity(acc.len());
+        let mut fallback_normals = 0;
         for (i, n) in acc.iter().enumerate() {
             let len = n.length();
-            if !(len > 1e-300) {
-                return Err(err(format!(
-                    "{source}: the normal of vertex {} ({:?}) has zero length (its faces cancel)",
-                    i + 1,
-                    positions[i]
-                )));
+            // A sum this short against weights of order π has cancelled.
+            if len > 1e-9 {
+                normals.push((*n / len).to_array());
+            } else {
+                fallback_normals += 1;
+                normals.push(largest[i].1.to_array());
             }
-            normals.push((*n / len).to_array());
         }
         let corner_uvs =
             corner_uvs.map(|uv| kept_corners.iter().flat_map(|&f| [uv[3 * f], uv[3 * f + 1], uv[3 * f + 2]]).collect());
-        Ok(Mesh { name: name.to_string(), positions, normals, indices, corner_uvs, dropped_faces })
+        Ok(Mesh { name: name.to_string(), positions, normals, indices, corner_uvs, dropped_faces, fallback_normals })
     }
 
     /// The mesh under an affine transform: positions by M, normals by the inverse transpose of
@@ -389,7 +406,6 @@ mod tests {
             ("vn.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "vn.obj:4"),
             ("none.obj", "v 0 0 0\nv 1 0 0\n", "no triangles"),
             ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "no triangles"),
-            ("fold.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n", "zero length"),
         ];
         for (name, text, want) in cases {
             let want = want.replace("nan.obj:3", "inf.obj:3");
@@ -398,6 +414,14 @@ mod tests {
         }
         let e = Mesh::load_obj(Path::new("/nonexistent/m.obj")).unwrap_err().0;
         assert!(e.contains("/nonexistent/m.obj"), "{e}");
+    }
+
+    #[test]
+    fn cancelling_normals_fall_back_to_the_largest_face() {
+        // Two triangles back to back (a fold): angle weights cancel exactly.
+        let m = Mesh::load_obj(&write("fold.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 1 4 2\n")).unwrap();
+        assert!(m.fallback_normals > 0);
+        assert!(m.normals.iter().all(|n| (DVec3::from(*n).length() - 1.0).abs() < 1e-12));
     }
 
     #[test]

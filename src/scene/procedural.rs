@@ -101,6 +101,38 @@ pub fn well(r: f64, depth: f64, outer: f64, segments: usize) -> Result<Mesh, Mes
     Mesh::from_triangles("well", p, t)
 }
 
+/// A UV sphere of radius r about the origin: `rings` latitude bands × `segments` longitudes,
+/// outward faces (the self-shadow acne test's convex surface).
+pub fn sphere(r: f64, rings: usize, segments: usize) -> Result<Mesh, MeshError> {
+    if rings < 2 || segments < 3 {
+        return Err(MeshError(format!("sphere: needs rings ≥ 2 and segments ≥ 3 (got {rings}, {segments})")));
+    }
+    let mut p = vec![[0.0, r, 0.0]];
+    for i in 1..rings {
+        let th = std::f64::consts::PI * i as f64 / rings as f64;
+        for j in 0..segments {
+            let ph = std::f64::consts::TAU * j as f64 / segments as f64;
+            p.push([r * libm::sin(th) * libm::cos(ph), r * libm::cos(th), r * libm::sin(th) * libm::sin(ph)]);
+        }
+    }
+    p.push([0.0, -r, 0.0]);
+    let s = segments as u32;
+    let ring = |i: u32, j: u32| 1 + (i - 1) * s + (j % s);
+    let south = p.len() as u32 - 1;
+    let mut t = vec![];
+    for j in 0..s {
+        t.push([0, ring(1, j + 1), ring(1, j)]);
+        t.push([south, ring(rings as u32 - 1, j), ring(rings as u32 - 1, j + 1)]);
+    }
+    for i in 1..rings as u32 - 1 {
+        for j in 0..s {
+            t.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
+            t.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
+        }
+    }
+    Mesh::from_triangles("sphere", p, t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,6 +155,15 @@ mod tests {
         for (p, n) in b.positions.iter().zip(&b.normals) {
             let d: f64 = (0..3).map(|k| (p[k] - 0.5) * n[k]).sum();
             assert!(d < 0.0);
+        }
+    }
+
+    #[test]
+    fn sphere_normals_are_radial() {
+        let m = sphere(2.0, 24, 48).unwrap();
+        for (p, n) in m.positions.iter().zip(&m.normals) {
+            let d: f64 = (0..3).map(|k| p[k] / 2.0 * n[k]).sum();
+            assert!(d > 0.999, "{p:?} {n:?}");
         }
     }
 
