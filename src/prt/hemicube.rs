@@ -89,6 +89,38 @@ fn face_planes(faces: &[Face; 5]) -> [[DVec3; 4]; 5] {
     out
 }
 
+/// Whether a triangle (corners in tangent-frame coordinates) can cover a pixel centre of face k:
+/// its projected bounding box, widened by a margin far larger than the rasterizer's snapping
+/// (1/512 pixel) and f32 rounding, must contain one. Most far triangles are smaller than a
+/// pixel and contain none; sending them would draw nothing. Triangles reaching the near plane,
+/// or with a corner projecting absurdly far out, are always kept.
+fn may_cover_a_centre(k: usize, loc: &[[f64; 4]; 3], r: f64, near: f64) -> bool {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for l in loc {
+        // (forward, right, up) of face k: front (n; −t, b), then +t, −t, +b, −b with up = n.
+        let (f, x, y) = match k {
+            0 => (l[2], -l[0], l[1]),
+            1 => (l[0], -l[1], l[2]),
+            2 => (-l[0], l[1], l[2]),
+            3 => (l[1], l[0], l[2]),
+            _ => (-l[1], -l[0], l[2]),
+        };
+        if !(f > 2.0 * near) {
+            return true;
+        }
+        let (px, py) = ((x / f + 1.0) * 0.5 * r, (y / f + 1.0) * 0.5 * r);
+        if !(px.abs() < 1e4 * r && py.abs() < 1e4 * r) {
+            return true;
+        }
+        lo = [lo[0].min(px), lo[1].min(py)];
+        hi = [hi[0].max(px), hi[1].max(py)];
+    }
+    let m = 0.01 + 1e-6 * hi[0].abs().max(hi[1].abs()).max(lo[0].abs()).max(lo[1].abs());
+    // A centre i + 0.5 lies in [lo − m, hi + m].
+    let has = |a: f64, b: f64| (b + m - 0.5).floor() >= (a - m - 0.5).ceil();
+    has(lo[0], hi[0]) && has(lo[1], hi[1])
+}
+
 /// Scratch for one thread: the stencil atlas and per-face corner index lists (into the BVH's
 /// triangle corners, three per triangle).
 pub struct Hemicube {
@@ -124,12 +156,12 @@ impl Hemicube {
         vis: &mut [bool],
     ) {
         let fcs = faces(n);
-        self.gather(bvh, eye, n, &fcs, cull);
+        self.gather(bvh, eye, n, &fcs, cull, eps * NEAR_OVER_EPS);
         self.render(bvh, eye, eps, far, &fcs);
         self.lookup(n, &fcs, samples, vis);
     }
 
-    fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, fcs: &[Face; 5], cull: bool) {
+    fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, fcs: &[Face; 5], cull: bool, near: f64) {
         for l in &mut self.lists {
             l.clear();
         }
@@ -198,7 +230,7 @@ impl Hemicube {
                     !(out(&|l| -l[1] - l[0]) || out(&|l| -l[1] + l[0]) || out(&|l| -l[1] - l[2])),
                 ];
                 for k in 0..5 {
-                    if m & (1 << k) != 0 && keep[k] {
+                    if m & (1 << k) != 0 && keep[k] && may_cover_a_centre(k, &loc, self.res as f64, near) {
                         self.lists[k].extend_from_slice(&[3 * ti, 3 * ti + 1, 3 * ti + 2]);
                     }
                 }
