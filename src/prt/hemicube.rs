@@ -117,7 +117,12 @@ fn may_cover_a_centre(k: usize, loc: &[[f64; 4]; 3], r: f64, near: f64) -> bool 
     }
     let m = 0.01 + 1e-6 * hi[0].abs().max(hi[1].abs()).max(lo[0].abs()).max(lo[1].abs());
     // A centre i + 0.5 lies in [lo − m, hi + m].
-    let has = |a: f64, b: f64| (b + m - 0.5).floor() >= (a - m - 0.5).ceil();
+    let has = |a: f64, b: f64| {
+        let lo = crate::raster::setup::floor_i64(a - m - 0.5);
+        // ⌈a − m − 0.5⌉ ≤ ⌊b + m − 0.5⌋
+        let first = if (lo as f64) < a - m - 0.5 { lo + 1 } else { lo };
+        crate::raster::setup::floor_i64(b + m - 0.5) >= first
+    };
     has(lo[0], hi[0]) && has(lo[1], hi[1])
 }
 
@@ -216,18 +221,22 @@ impl Hemicube {
                     loc[c] = [r.dot(t), r.dot(b), r.dot(n), -MARGIN * l1];
                 }
                 // Wholly outside a plane (by the margin at every corner) → cannot cover a centre.
-                let out = |f: &dyn Fn(&[f64; 4]) -> f64| loc.iter().all(|l| f(l) < l[3]);
-                if out(&|l| l[2]) {
+                #[inline(always)]
+                fn outside_all(loc: &[[f64; 4]; 3], f: impl Fn(&[f64; 4]) -> f64) -> bool {
+                    loc.iter().all(|l| f(l) < l[3])
+                }
+                let out = |f: fn(&[f64; 4]) -> f64| outside_all(&loc, f);
+                if out(|l| l[2]) {
                     continue;
                 }
                 // The faces' planes in these coordinates (see face_planes): front (c ≥ |a|,
                 // c ≥ |b|) and the sides +t, −t, +b, −b (forward ≥ |right|, forward ≥ n, n ≥ 0).
                 let keep = [
-                    !(out(&|l| l[2] + l[0]) || out(&|l| l[2] - l[0]) || out(&|l| l[2] - l[1]) || out(&|l| l[2] + l[1])),
-                    !(out(&|l| l[0] - l[1]) || out(&|l| l[0] + l[1]) || out(&|l| l[0] - l[2])),
-                    !(out(&|l| -l[0] + l[1]) || out(&|l| -l[0] - l[1]) || out(&|l| -l[0] - l[2])),
-                    !(out(&|l| l[1] + l[0]) || out(&|l| l[1] - l[0]) || out(&|l| l[1] - l[2])),
-                    !(out(&|l| -l[1] - l[0]) || out(&|l| -l[1] + l[0]) || out(&|l| -l[1] - l[2])),
+                    !(out(|l| l[2] + l[0]) || out(|l| l[2] - l[0]) || out(|l| l[2] - l[1]) || out(|l| l[2] + l[1])),
+                    !(out(|l| l[0] - l[1]) || out(|l| l[0] + l[1]) || out(|l| l[0] - l[2])),
+                    !(out(|l| -l[0] + l[1]) || out(|l| -l[0] - l[1]) || out(|l| -l[0] - l[2])),
+                    !(out(|l| l[1] + l[0]) || out(|l| l[1] - l[0]) || out(|l| l[1] - l[2])),
+                    !(out(|l| -l[1] - l[0]) || out(|l| -l[1] + l[0]) || out(|l| -l[1] - l[2])),
                 ];
                 for k in 0..5 {
                     if m & (1 << k) != 0 && keep[k] && may_cover_a_centre(k, &loc, self.res as f64, near) {
