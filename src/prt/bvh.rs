@@ -26,7 +26,8 @@ pub struct Bvh {
     pub tris: Vec<[DVec3; 3]>,
 }
 
-const LEAF: usize = 4;
+/// Leaf size: 8 measured fastest for the hemi-cube walk on the car (4: +3 %, 16: same).
+const LEAF: usize = 8;
 
 impl Bvh {
     pub fn build(tris: Vec<[DVec3; 3]>) -> Bvh {
