@@ -163,7 +163,7 @@ impl Hemicube {
         let fcs = faces(n);
         self.gather(bvh, eye, n, &fcs, cull, eps * NEAR_OVER_EPS);
         self.render(bvh, eye, eps, far, &fcs);
-        self.lookup(n, &fcs, samples, vis);
+        self.lookup(n, samples, vis);
     }
 
     fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, fcs: &[Face; 5], cull: bool, near: f64) {
@@ -283,24 +283,25 @@ impl Hemicube {
         }
     }
 
-    /// The atlas pixel a direction (n·s > 0) lands in: the face with the largest component of
-    /// s along its forward axis, then (s·right, s·up)/(s·forward) to pixels.
+    /// The atlas pixel a direction lands in, from its tangent-frame coordinates
+    /// (a, b, c) = (s·t, s·b, s·n), c > 0: the face with the largest forward component (ties
+    /// to the front, then +t, −t, +b, −b), then (right, up)/forward to pixels, with each face's
+    /// right and up as in `faces` (front: right −t, up b; sides: up n).
     #[inline]
-    pub fn pixel_of(&self, s: DVec3, fcs: &[Face; 5]) -> (usize, usize) {
+    pub fn pixel_of(&self, a: f64, b: f64, c: f64) -> (usize, usize) {
         let r = self.res;
         let rf = r as f64;
-        let mut face = 0;
-        let mut best = s.dot(fcs[0].f);
-        for (k, fc) in fcs.iter().enumerate().skip(1) {
-            let d = s.dot(fc.f);
-            if d > best {
-                best = d;
-                face = k;
-            }
-        }
-        let fc = &fcs[face];
-        let px = |ndc: f64| (((ndc + 1.0) * 0.5 * rf) as i64).clamp(0, r as i64 - 1) as usize;
-        let (x, y) = (px(s.dot(fc.s) / best), px(s.dot(fc.u) / best));
+        let (face, f, x, y) = if c >= a.abs() && c >= b.abs() {
+            (0, c, -a, b)
+        } else if a.abs() >= b.abs() {
+            if a > 0.0 { (1, a, -b, c) } else { (2, -a, b, c) }
+        } else if b > 0.0 {
+            (3, b, a, c)
+        } else {
+            (4, -b, -a, c)
+        };
+        let px = |v: f64| (((v / f + 1.0) * 0.5 * rf) as i64).clamp(0, r as i64 - 1) as usize;
+        let (x, y) = (px(x), px(y));
         if face == 0 {
             (x, y)
         } else {
@@ -309,11 +310,13 @@ impl Hemicube {
         }
     }
 
-    fn lookup(&self, n: DVec3, fcs: &[Face; 5], samples: &[Sample], vis: &mut [bool]) {
+    fn lookup(&self, n: DVec3, samples: &[Sample], vis: &mut [bool]) {
+        let (t, b) = tangent_frame(n);
         for (v, s) in vis.iter_mut().zip(samples) {
             let s = DVec3::from(s.dir);
-            *v = if s.dot(n) > 0.0 {
-                let (x, y) = self.pixel_of(s, fcs);
+            let c = s.dot(n);
+            *v = if c > 0.0 {
+                let (x, y) = self.pixel_of(s.dot(t), s.dot(b), c);
                 self.fb.stencil_at(x, y) == 0
             } else {
                 false
@@ -348,6 +351,32 @@ mod tests {
     }
 
     #[test]
+    fn local_pixel_mapping_agrees_with_the_face_cameras() {
+        // For directions away from face and pixel boundaries, (s·right, s·up)/(s·forward) with
+        // the faces' own vectors lands in the same pixel as the local-coordinate formula.
+        let hc = Hemicube::new(16).unwrap();
+        let n = DVec3::new(0.3, -0.2, 0.93).normalize();
+        let (t, b) = tangent_frame(n);
+        let fcs = faces(n);
+        for k in 0..500 {
+            let th = 0.01 + 1.5 * (k as f64 * 0.618).fract();
+            let ph = 6.283 * (k as f64 * 0.377).fract();
+            let s = (t * th.sin() * ph.cos() + b * th.sin() * ph.sin() + n * th.cos()).normalize();
+            let (a, bb, c) = (s.dot(t), s.dot(b), s.dot(n));
+            let face = (0..5).max_by(|&i, &j| s.dot(fcs[i].f).total_cmp(&s.dot(fcs[j].f))).unwrap();
+            let f = s.dot(fcs[face].f);
+            let (x, y) = ((s.dot(fcs[face].s) / f + 1.0) * 8.0, (s.dot(fcs[face].u) / f + 1.0) * 8.0);
+            if (x - x.round()).abs() < 1e-6 || (y - y.round()).abs() < 1e-6 {
+                continue;
+            }
+            let (px, py) = hc.pixel_of(a, bb, c);
+            assert_eq!(px, x as usize, "{s:?}");
+            let want_y = if face == 0 { y as usize } else { 16 + (face - 1) * 8 + y as usize - 8 };
+            assert_eq!(py, want_y, "{s:?} face {face}");
+        }
+    }
+
+    #[test]
     fn face_cameras_follow_look_at() {
         let n = DVec3::new(0.2, 0.5, -0.8).normalize();
         for fc in faces(n) {
@@ -359,12 +388,9 @@ mod tests {
     fn pixel_mapping_matches_projection() {
         // The centre of each face maps to its middle pixel.
         let hc = Hemicube::new(8).unwrap();
-        let n = DVec3::Z;
-        let (t, _) = tangent_frame(n);
-        let fcs = faces(n);
-        assert_eq!(hc.pixel_of(n, &fcs), (4, 4));
-        let up = (t + n * 0.01).normalize();
-        let (x, y) = hc.pixel_of(up, &fcs);
+        assert_eq!(hc.pixel_of(0.0, 0.0, 1.0), (4, 4));
+        // Just above the horizon on the +t face: its first row.
+        let (x, y) = hc.pixel_of(1.0, 0.0, 0.01);
         assert_eq!((x, y), (4, 8), "just above the horizon on the +t face: its first row");
     }
 }
