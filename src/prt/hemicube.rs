@@ -360,7 +360,7 @@ mod tests {
         let fcs = faces(n);
         for k in 0..500 {
             let th = 0.01 + 1.5 * (k as f64 * 0.618).fract();
-            let ph = 6.283 * (k as f64 * 0.377).fract();
+            let ph = std::f64::consts::TAU * (k as f64 * 0.377).fract();
             let s = (t * th.sin() * ph.cos() + b * th.sin() * ph.sin() + n * th.cos()).normalize();
             let (a, bb, c) = (s.dot(t), s.dot(b), s.dot(n));
             let face = (0..5).max_by(|&i, &j| s.dot(fcs[i].f).total_cmp(&s.dot(fcs[j].f))).unwrap();
