@@ -8,7 +8,7 @@
 //! endpoints (a tie at an integer y goes to the upper row). Width 1, no stipple, no smoothing.
 //! Varyings are perspective-correct along the line; depth is linear; derivatives are 0.
 
-use super::fragment::{depth_stencil, write_color};
+use super::fragment::write_color;
 use super::scan::TileRect;
 use super::setup::{SUB, WinVert};
 use super::shader::{Fragment, FragmentShader};
@@ -120,9 +120,7 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
         }
         let early = !FS::DISCARDS;
         if early {
-            let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
-            let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
-            if !depth_stencil(state, line.front, z, d, s) || !color_needed {
+            if !tile.depth_stencil(i, state, line.front, z) || !color_needed {
                 return;
             }
         }
@@ -136,9 +134,7 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
         };
         let Some(c) = fs.shade(&frag) else { return };
         if !early {
-            let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
-            let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
-            if !depth_stencil(state, line.front, z, d, s) {
+            if !tile.depth_stencil(i, state, line.front, z) {
                 return;
             }
         }

@@ -7,7 +7,7 @@
 //! discard → no shading at all (depth/stencil spans); no discard → early depth/stencil, then
 //! shading of the survivors; discard → shading first, tests after.
 
-use super::fragment::{depth_stencil, write_color};
+use super::fragment::write_color;
 use super::setup::{Plane, Tri};
 use super::shader::{Fragment, FragmentShader};
 use super::state::RasterState;
@@ -101,9 +101,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
             for x in lo..hi {
                 let i = r.local(x, y);
                 let z = depth_at(&tri.z, x as f64 + 0.5 - ox, ry);
-                let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
-                let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
-                depth_stencil(state, tri.front, z, d, s);
+                tile.depth_stencil(i, state, tri.front, z);
             }
         }
         return;
@@ -201,9 +199,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         for l in 0..4 {
             if alive[l] {
                 let i = r.local(lanes[l].0, lanes[l].1);
-                let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
-                let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
-                alive[l] = depth_stencil(state, tri.front, z[l], d, s);
+                alive[l] = tile.depth_stencil(i, state, tri.front, z[l]);
             }
         }
         if !alive.iter().any(|&a| a) {
@@ -232,9 +228,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         let Some(c) = fs.shade(&frag) else { continue };
         let i = r.local(x, y);
         if FS::DISCARDS {
-            let d = tile.depth.as_deref_mut().map(|d| &mut d[i]);
-            let s = tile.stencil.as_deref_mut().map(|s| &mut s[i]);
-            if !depth_stencil(state, tri.front, z[l], d, s) {
+            if !tile.depth_stencil(i, state, tri.front, z[l]) {
                 continue;
             }
         }

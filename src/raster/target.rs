@@ -191,6 +191,16 @@ pub(crate) struct TileMut<'a> {
     pub stencil: Option<&'a mut [u8]>,
 }
 
+impl TileMut<'_> {
+    /// The per-fragment depth and stencil operations on pixel `i` of this tile.
+    #[inline(always)]
+    pub fn depth_stencil(&mut self, i: usize, state: &super::state::RasterState, front: bool, z: f32) -> bool {
+        let d = self.depth.as_deref_mut().map(|d| &mut d[i]);
+        let s = self.stencil.as_deref_mut().map(|s| &mut s[i]);
+        super::fragment::depth_stencil(state, front, z, d, s)
+    }
+}
+
 /// GL's unorm conversion to 8 bits.
 #[inline]
 pub fn unorm8(c: f32) -> u8 {
