@@ -119,10 +119,8 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
             };
         }
         let early = !FS::DISCARDS;
-        if early {
-            if !tile.depth_stencil(i, state, line.front, z) || !color_needed {
-                return;
-            }
+        if early && (!tile.depth_stencil(i, state, line.front, z) || !color_needed) {
+            return;
         }
         let quad = [var; 4];
         let frag = Fragment {
