@@ -131,10 +131,8 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
             lane: 0,
         };
         let Some(c) = fs.shade(&frag) else { return };
-        if !early {
-            if !tile.depth_stencil(i, state, line.front, z) {
-                return;
-            }
+        if !early && !tile.depth_stencil(i, state, line.front, z) {
+            return;
         }
         if let Some(col) = tile.color.as_deref_mut() {
             write_color(&mut col[i], c, state.color_mask);
