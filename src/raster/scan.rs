@@ -227,10 +227,8 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         };
         let Some(c) = fs.shade(&frag) else { continue };
         let i = r.local(x, y);
-        if FS::DISCARDS {
-            if !tile.depth_stencil(i, state, tri.front, z[l]) {
-                continue;
-            }
+        if FS::DISCARDS && !tile.depth_stencil(i, state, tri.front, z[l]) {
+            continue;
         }
         if let Some(col) = tile.color.as_deref_mut() {
             write_color(&mut col[i], c, state.color_mask);
