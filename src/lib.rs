@@ -6,5 +6,6 @@ pub mod io;
 pub mod math;
 pub mod prt;
 pub mod raster;
+pub mod render;
 pub mod scene;
 pub mod sh;

@@ -1,6 +1,7 @@
 //! Argument parsing (clap derive) and dispatch to the pipeline stages.
 
 mod precompute;
+mod render;
 mod sh;
 
 use clap::{Parser, Subcommand};
@@ -17,6 +18,8 @@ pub struct Cli {
 pub enum Command {
     /// Per-vertex PRT transfer for a scene (hemi-cube or ray-cast visibility).
     Precompute(precompute::PrecomputeArgs),
+    /// Render a scene with the hybrid method (SH lighting + shadow map + Phong specular).
+    Render(render::RenderArgs),
     /// Spherical-harmonics tools: evaluate the basis, project lights.
     Sh {
         #[command(subcommand)]
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Sh { command } => sh::run(command),
         Command::Precompute(a) => precompute::run(a),
+        Command::Render(a) => render::run(a),
     }
 }
 

@@ -4,6 +4,7 @@
 
 pub mod mesh;
 pub mod procedural;
+pub mod view;
 
 use std::path::{Path, PathBuf};
 
@@ -11,6 +12,7 @@ use glam::{DMat4, DQuat, DVec3};
 use serde::Deserialize;
 
 pub use mesh::{Mesh, MeshError};
+pub use view::{CameraSpec, ImageSpec, LightProjection, LightSpec, MaterialSpec, ShadowSpec};
 
 /// Which transfer an object receives (PAPER.md eq 13-2).
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -126,6 +128,18 @@ pub struct ObjectSpec {
     pub transform: TransformSpec,
     #[serde(default)]
     pub transfer: TransferKind,
+    #[serde(default)]
+    pub material: MaterialSpec,
+    /// Drawn into the shadow map (default true).
+    #[serde(default = "yes")]
+    pub casts_shadow: bool,
+    /// Looks the shadow map up (default false: self-shadowing comes from SH).
+    #[serde(default)]
+    pub receives_shadow: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -133,6 +147,13 @@ pub struct ObjectSpec {
 pub struct SceneFile {
     #[serde(default)]
     pub precompute: PrecomputeSettings,
+    #[serde(default)]
+    pub image: ImageSpec,
+    pub camera: Option<CameraSpec>,
+    #[serde(default)]
+    pub light: LightSpec,
+    #[serde(default)]
+    pub shadow: ShadowSpec,
     #[serde(rename = "object", default)]
     pub objects: Vec<ObjectSpec>,
 }
@@ -147,6 +168,11 @@ pub struct Object {
     pub transfer: TransferKind,
     /// Where the geometry came from (a file path or "procedural floor").
     pub source: String,
+    pub material: MaterialSpec,
+    /// The decal texture's resolved path, checked to exist.
+    pub texture: Option<PathBuf>,
+    pub casts_shadow: bool,
+    pub receives_shadow: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -154,6 +180,10 @@ pub struct Scene {
     pub path: PathBuf,
     pub settings: PrecomputeSettings,
     pub objects: Vec<Object>,
+    pub image: ImageSpec,
+    pub camera: Option<CameraSpec>,
+    pub light: LightSpec,
+    pub shadow: ShadowSpec,
 }
 
 fn transform_of(spec: &TransformSpec, mesh: &Mesh, what: &str) -> Result<DMat4, String> {
@@ -249,11 +279,70 @@ impl Scene {
             };
             let transform = transform_of(&spec.transform, &mesh, &what)?;
             let mesh = mesh.transformed(&transform);
-            objects.push(Object { name: spec.name.clone(), mesh, transform, transfer: spec.transfer, source });
+            let m = &spec.material;
+            if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
+                return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
+            }
+            let texture = match &m.texture {
+                Some(t) => {
+                    let path = base.join(t);
+                    if !path.is_file() {
+                        return Err(format!("{what}: material.texture '{}' not found", path.display()));
+                    }
+                    Some(path)
+                }
+                None => None,
+            };
+            objects.push(Object {
+                name: spec.name.clone(),
+                mesh,
+                transform,
+                transfer: spec.transfer,
+                source,
+                material: spec.material.clone(),
+                texture,
+                casts_shadow: spec.casts_shadow,
+                receives_shadow: spec.receives_shadow,
+            });
         }
         // Keep the file's order.
         objects.sort_by_key(|o| file.objects.iter().position(|s| s.name == o.name));
-        Ok(Scene { path: path.to_path_buf(), settings: file.precompute.clone(), objects })
+        let img = &file.image;
+        if img.width == 0 || img.height == 0 || img.width > 16384 || img.height > 16384 {
+            return Err(format!(
+                "{p}: [image] width and height must be in 1..=16384, got {}×{}",
+                img.width, img.height
+            ));
+        }
+        let l = &file.light;
+        if !(DVec3::from(l.direction).length() > 0.0) || !(0.0..=90.0).contains(&l.angle) {
+            return Err(format!("{p}: [light] needs a non-zero direction and an angle in [0, 90] degrees"));
+        }
+        if l.projection == LightProjection::MonteCarlo && l.angle == 0.0 {
+            return Err(format!("{p}: [light] a Monte Carlo projection needs angle > 0 (a delta has none)"));
+        }
+        let sh = &file.shadow;
+        if sh.size < 16 || sh.size > 16384 {
+            return Err(format!("{p}: [shadow] size must be in 16..=16384, got {}", sh.size));
+        }
+        if let Some(c) = &file.camera {
+            let (e, t) = (DVec3::from(c.eye), DVec3::from(c.target));
+            let ok = (t - e).length() > 0.0 && c.fovy > 0.0 && c.fovy < 180.0;
+            if !ok || (t - e).normalize().cross(DVec3::from(c.up)).length() < 1e-9 {
+                return Err(format!(
+                    "{p}: [camera] needs eye ≠ target, fovy in (0, 180) and up not parallel to the view"
+                ));
+            }
+        }
+        Ok(Scene {
+            path: path.to_path_buf(),
+            settings: file.precompute.clone(),
+            objects,
+            image: file.image.clone(),
+            camera: file.camera.clone(),
+            light: file.light.clone(),
+            shadow: file.shadow.clone(),
+        })
     }
 
     /// The scene's bounding-box diagonal (the unit of ε).

@@ -1,0 +1,145 @@
+//! `prtref render SCENE`: frame 0 as PNG (and the linear float image), or with --frames the
+//! light moving every frame and the per-pass times as median/min/max ms with fps.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use prtref::render::{self, frame::Renderer, plan::FramePlan};
+use prtref::scene::Scene;
+
+use super::Failure;
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    pub scene: PathBuf,
+    /// The 8-bit PNG of frame 0 (default out/render/SCENE-STEM.png).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Also the linear float image of frame 0 (OpenEXR).
+    #[arg(long)]
+    pub float: Option<PathBuf>,
+    /// Render this many frames, the light moving each frame, and report per-pass times.
+    #[arg(long, default_value_t = 1)]
+    pub frames: usize,
+    /// Image size WxH (default from the scene).
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<String>,
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print the timings as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Print the frame plan (which passes and shader variants run) and stop.
+    #[arg(long)]
+    pub explain: bool,
+    /// Where the transfer cache lives (default out/prt/SCENE-STEM).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| Failure::Usage(format!("--size '{s}' is not WxH")))?;
+    let (w, h): (usize, usize) = (
+        w.trim().parse().map_err(|_| Failure::Usage(format!("--size '{s}': bad width")))?,
+        h.trim().parse().map_err(|_| Failure::Usage(format!("--size '{s}': bad height")))?,
+    );
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(Failure::Usage(format!("--size {w}x{h} is outside 1..=16384 per side")));
+    }
+    Ok((w, h))
+}
+
+fn stats(v: &[f64]) -> (f64, f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let med = if s.len() % 2 == 1 { s[s.len() / 2] } else { 0.5 * (s[s.len() / 2 - 1] + s[s.len() / 2]) };
+    (med, s[0], s[s.len() - 1])
+}
+
+pub fn run(a: RenderArgs) -> Result<(), Failure> {
+    if a.frames == 0 {
+        return Err(Failure::Usage("--frames must be at least 1".into()));
+    }
+    let pool = super::thread_pool(a.threads)?;
+    let scene = Scene::load(&a.scene).map_err(Failure::Run)?;
+    if a.explain {
+        print!("{}", FramePlan::new(&scene).explain(&scene));
+        return Ok(());
+    }
+    let (w, h) = match &a.size {
+        Some(s) => parse_size(s)?,
+        None => (scene.image.width, scene.image.height),
+    };
+    let cache = a.cache.clone().unwrap_or_else(|| super::precompute::default_out(&a.scene));
+    let (transfer, note) = pool.install(|| render::load_or_precompute(&scene, &cache)).map_err(Failure::Run)?;
+    if !a.json {
+        eprintln!("{note}");
+    }
+    let renderer = Renderer::new(&scene, &transfer, w, h).map_err(Failure::Run)?;
+    let mut times = vec![];
+    let mut first = None;
+    for f in 0..a.frames {
+        let (fb, t) = pool.install(|| renderer.render(f));
+        if f == 0 {
+            first = Some(fb);
+        }
+        times.push(t);
+    }
+    let fb = first.expect("at least one frame");
+    let stem = a.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out/render").join(format!("{stem}.png")));
+    fb.save_png(&out).map_err(Failure::Run)?;
+    if let Some(fp) = &a.float {
+        let px = fb.read_color();
+        let mut img = image::Rgba32FImage::new(w as u32, h as u32);
+        for y in 0..h {
+            for x in 0..w {
+                img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba(px[y * w + x]));
+            }
+        }
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgba32F(img)
+            .write_to(&mut bytes, image::ImageFormat::OpenExr)
+            .map_err(|e| Failure::Run(format!("{}: cannot encode EXR: {e}", fp.display())))?;
+        prtref::io::write_atomic(fp, bytes.get_ref()).map_err(Failure::Run)?;
+    }
+    let col = |f: fn(&render::frame::FrameTimes) -> Option<f64>| -> Option<(f64, f64, f64)> {
+        let v: Vec<f64> = times.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| stats(&v))
+    };
+    let passes = [
+        ("light", col(|t| Some(t.light_ms))),
+        ("shadow", col(|t| t.shadow_ms)),
+        ("main", col(|t| Some(t.main_ms))),
+        ("total", col(|t| Some(t.total_ms))),
+    ];
+    let fps = passes[3].1.map_or(0.0, |t| 1000.0 / t.0.max(1e-9));
+    if a.json {
+        let items: Vec<String> = passes
+            .iter()
+            .map(|(n, s)| match s {
+                Some((m, lo, hi)) => {
+                    format!("\"{n}\": {{\"median_ms\": {m:.3}, \"min_ms\": {lo:.3}, \"max_ms\": {hi:.3}}}")
+                }
+                None => format!("\"{n}\": null"),
+            })
+            .collect();
+        println!(
+            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, {}, \"fps\": {fps:.2}, \"image\": \"{}\"}}",
+            a.scene.display(),
+            a.frames,
+            items.join(", "),
+            out.display()
+        );
+    } else {
+        println!("{} {w}×{h}, {} frame(s) → {}", a.scene.display(), a.frames, out.display());
+        for (n, s) in &passes {
+            match s {
+                Some((m, lo, hi)) => println!("  {n:<6} median {m:8.2} ms  min {lo:8.2}  max {hi:8.2}"),
+                None => println!("  {n:<6} (not planned)"),
+            }
+        }
+        println!("  {fps:.1} fps (median frame)");
+    }
+    Ok(())
+}

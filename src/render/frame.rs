@@ -1,0 +1,191 @@
+//! One frame, end to end (PAPER.md §3.1, Fig. 7 steps 4–12): light SH for the frame → shadow
+//! pass (only when planned) → main pass with the paper's shaders, per object with its flags →
+//! the framebuffer; with the time of each pass.
+
+use std::time::Instant;
+
+use glam::{DMat3, DMat4, DVec3};
+
+use super::hybrid::{HybridFs, HybridVertex, HybridVs};
+use super::light::LightSh;
+use super::plan::FramePlan;
+use super::shadow;
+use crate::raster::texture::{Filter, Sampler, Texture};
+use crate::raster::{self, Attachments, CompareFunc, Exec, Framebuffer, RasterState, Topology};
+use crate::scene::Scene;
+
+/// The renderer's copy of an object: vertices with their transfer, and its texture.
+pub struct DrawObject {
+    pub vertices: Vec<HybridVertex>,
+    pub indices: Vec<u32>,
+    pub texture: Option<Texture>,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTimes {
+    pub light_ms: f64,
+    /// None when the plan has no shadow pass.
+    pub shadow_ms: Option<f64>,
+    pub main_ms: f64,
+    pub total_ms: f64,
+}
+
+pub struct Renderer<'a> {
+    pub scene: &'a Scene,
+    pub plan: FramePlan,
+    pub objects: Vec<DrawObject>,
+    pub light: LightSh,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// The camera's view and projection: the scene's [camera], or one looking at the scene's
+/// bounding box from the front-right-above.
+pub fn camera(scene: &Scene, aspect: f64) -> (DMat4, DMat4) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for o in &scene.objects {
+        let (a, b) = o.mesh.bounds();
+        lo = lo.min(DVec3::from(a));
+        hi = hi.max(DVec3::from(b));
+    }
+    let diag = (hi - lo).length().max(1e-9);
+    match &scene.camera {
+        Some(c) => {
+            let (eye, target) = (DVec3::from(c.eye), DVec3::from(c.target));
+            let dist = (target - eye).length();
+            let near = c.near.unwrap_or((dist - diag).max(dist * 1e-3).max(diag * 1e-4));
+            let far = c.far.unwrap_or(dist + diag);
+            (
+                crate::math::look_at(eye, target, DVec3::from(c.up)),
+                crate::math::perspective(c.fovy.to_radians(), aspect, near, far),
+            )
+        }
+        None => {
+            let centre = (lo + hi) * 0.5;
+            let eye = centre + DVec3::new(0.55, 0.45, 1.0).normalize() * diag * 1.3;
+            let dist = (eye - centre).length();
+            (
+                crate::math::look_at(eye, centre, DVec3::Y),
+                crate::math::perspective(40f64.to_radians(), aspect, dist * 0.05, dist + diag),
+            )
+        }
+    }
+}
+
+impl<'a> Renderer<'a> {
+    /// `transfer[i]`: object i's coefficients (bands² per vertex) where the plan gives it SH.
+    pub fn new(
+        scene: &'a Scene,
+        transfer: &[Option<Vec<f32>>],
+        width: usize,
+        height: usize,
+    ) -> Result<Renderer<'a>, String> {
+        let plan = FramePlan::new(scene);
+        let bands = scene.settings.bands;
+        if bands > 4 {
+            return Err(format!(
+                "{}: the renderer takes at most 4 bands (the paper's 16 coefficients), the scene asks for {bands}",
+                scene.path.display()
+            ));
+        }
+        let n2 = bands * bands;
+        let mut objects = vec![];
+        for (i, o) in scene.objects.iter().enumerate() {
+            let coeffs = transfer.get(i).and_then(|c| c.as_ref());
+            if plan.objects[i].sh && coeffs.is_none_or(|c| c.len() != o.mesh.positions.len() * n2) {
+                return Err(format!("object '{}': transfer missing or of the wrong size", o.name));
+            }
+            // Per-vertex UVs: the first corner that names a vertex gives it its coordinate.
+            let mut uv = vec![[0.0f32; 2]; o.mesh.positions.len()];
+            if let Some(cu) = &o.mesh.corner_uvs {
+                for (t, tri) in o.mesh.indices.iter().enumerate() {
+                    for c in 0..3 {
+                        uv[tri[c] as usize] = cu[3 * t + c];
+                    }
+                }
+            }
+            let vertices = (0..o.mesh.positions.len())
+                .map(|v| {
+                    let mut sh = [0f32; 16];
+                    if let Some(c) = coeffs {
+                        sh[..n2].copy_from_slice(&c[v * n2..(v + 1) * n2]);
+                    }
+                    HybridVertex {
+                        position: DVec3::from(o.mesh.positions[v]),
+                        normal: DVec3::from(o.mesh.normals[v]),
+                        uv: uv[v],
+                        sh,
+                    }
+                })
+                .collect();
+            let texture = match &o.texture {
+                Some(p) if plan.objects[i].texture => Some(Texture::load_rgba8(p, true)?),
+                _ => None,
+            };
+            objects.push(DrawObject { vertices, indices: o.mesh.indices.iter().flatten().copied().collect(), texture });
+        }
+        let light = LightSh::new(&scene.light, bands, scene.settings.seed);
+        Ok(Renderer { scene, plan, objects, light, width, height })
+    }
+
+    pub fn render(&self, frame: usize) -> (Framebuffer, FrameTimes) {
+        let t0 = Instant::now();
+        let scene = self.scene;
+        let (w, h) = (self.width, self.height);
+        // 4. The light's SH for this frame.
+        let dir = self.light.direction(frame);
+        let coeffs = self.light.coefficients(frame);
+        let color = scene.light.color;
+        let mut light_sh = [[0f32; 16]; 3];
+        for c in 0..3 {
+            for (i, v) in coeffs.iter().enumerate() {
+                light_sh[c][i] = (*v * color[c] as f64) as f32;
+            }
+        }
+        let light_ms = t0.elapsed().as_secs_f64() * 1e3;
+        // 5. The shadow map, only when planned.
+        let t1 = Instant::now();
+        let shadow = self.plan.shadow_pass.then(|| {
+            let fit: Vec<usize> = (0..scene.objects.len())
+                .filter(|&i| scene.objects[i].casts_shadow || scene.objects[i].receives_shadow)
+                .collect();
+            shadow::render(scene, &self.plan.casters, &fit, dir, &scene.shadow)
+        });
+        let shadow_ms = shadow.as_ref().map(|_| t1.elapsed().as_secs_f64() * 1e3);
+        // 8–12. The main pass.
+        let t2 = Instant::now();
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated by the scene");
+        let bg = scene.image.background;
+        fb.clear_color([bg[0], bg[1], bg[2], 1.0]);
+        let (view, proj) = camera(scene, w as f64 / h as f64);
+        let light_eye = (DMat3::from_mat4(view) * dir).normalize();
+        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        let shadow_sampler = Sampler::shadow(if scene.shadow.pcf { Filter::Linear } else { Filter::Nearest });
+        for (p, obj) in self.plan.objects.iter().zip(&self.objects) {
+            let o = &scene.objects[p.index];
+            let shadow_matrix = shadow.as_ref().map_or(DMat4::IDENTITY, |s| s.bias * s.light_vp);
+            let vs = HybridVs {
+                view,
+                proj,
+                shadow_matrix,
+                light_sh,
+                diffuse: o.material.diffuse,
+                sh: p.sh,
+                light_dir: dir,
+                light_color: color,
+            };
+            let fs = HybridFs {
+                texture: obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT)),
+                shadow_map: if p.shadow_lookup { shadow.as_ref().map(|s| (&s.texture, shadow_sampler)) } else { None },
+                calc_specular: p.specular,
+                material_specular: o.material.specular,
+                light_specular: scene.light.specular,
+                light_eye: [light_eye.x as f32, light_eye.y as f32, light_eye.z as f32],
+            };
+            raster::draw(&mut fb, &st, &vs, &fs, &obj.vertices, &obj.indices, Topology::Triangles, Exec::Parallel)
+                .expect("mesh indices are validated");
+        }
+        let main_ms = t2.elapsed().as_secs_f64() * 1e3;
+        (fb, FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 })
+    }
+}

@@ -1,0 +1,221 @@
+//! The paper's shaders (PAPER.md §2.4 and §3, Fig. 8 and Fig. 9) as Rust vertex and fragment
+//! shaders, line by line.
+//!
+//! Spaces: the paper works in eye space. Positions and normals here are in world space (objects
+//! are placed at load), so gl_ModelViewMatrix is the camera's view matrix and the normal matrix
+//! is its rotation (orthonormal, so its own inverse transpose). The light direction arrives in
+//! eye space, as lightPosition0.xyz does in the paper.
+//!
+//! Objects without SH get, in place of the SH dot, Lambert's max(n·l, 0) (the same value an
+//! unshadowed SH vertex gets from a delta light) — the paper leaves them to fixed function.
+
+use glam::{DMat3, DMat4, DVec3};
+
+use crate::raster::texture::{Sampler, Texture};
+use crate::raster::{Fragment, FragmentShader, VertexShader, VsOut};
+
+/// A vertex of an object as the main pass sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct HybridVertex {
+    pub position: DVec3,
+    pub normal: DVec3,
+    pub uv: [f32; 2],
+    /// The vertex's 16 transfer coefficients (zero for objects without SH).
+    pub sh: [f32; 16],
+}
+
+/// Varyings: uv (0–1), shadow coordinate texcoord3 (2–5), vEye (6–8), vNormal (9–11),
+/// vertexColor (12–14).
+pub const VARYINGS: usize = 15;
+
+pub struct HybridVs {
+    pub view: DMat4,
+    pub proj: DMat4,
+    /// Texture matrix 3: bias · light projection · light view (world → shadow texture).
+    pub shadow_matrix: DMat4,
+    /// The light's 16 coefficients × its colour, per channel.
+    pub light_sh: [[f32; 16]; 3],
+    pub diffuse: [f32; 3],
+    pub sh: bool,
+    /// Towards the light, world space (for objects without SH).
+    pub light_dir: DVec3,
+    pub light_color: [f32; 3],
+}
+
+impl VertexShader<VARYINGS> for HybridVs {
+    type Vertex = HybridVertex;
+    fn shade(&self, v: &HybridVertex) -> VsOut<VARYINGS> {
+        let eye = self.view.transform_point3(v.position);
+        // gl_Position = gl_ProjectionMatrix · gl_ModelViewMatrix · gl_Vertex
+        let clip = self.proj * eye.extend(1.0);
+        // texcoord3 = texture matrix 3 · (eye-linear texgen of the eye position): world → shadow
+        let sc = self.shadow_matrix * v.position.extend(1.0);
+        // vEye = −normalize(eye position)
+        let e = -eye.normalize_or_zero();
+        // vNormal = normalize(gl_NormalMatrix · gl_Normal)
+        let nm = DMat3::from_mat4(self.view);
+        let n = (nm * v.normal).normalize_or_zero();
+        // vertexColor = (light SH · vertex SH) × material diffuse
+        let mut color = [0f32; 3];
+        for c in 0..3 {
+            let i_v = if self.sh {
+                self.light_sh[c].iter().zip(&v.sh).map(|(a, b)| a * b).sum::<f32>()
+            } else {
+                (v.normal.dot(self.light_dir) as f32).max(0.0) * self.light_color[c]
+            };
+            color[c] = i_v * self.diffuse[c];
+        }
+        VsOut {
+            position: [clip.x as f32, clip.y as f32, clip.z as f32, clip.w as f32],
+            varyings: [
+                v.uv[0],
+                v.uv[1],
+                sc.x as f32,
+                sc.y as f32,
+                sc.z as f32,
+                sc.w as f32,
+                e.x as f32,
+                e.y as f32,
+                e.z as f32,
+                n.x as f32,
+                n.y as f32,
+                n.z as f32,
+                color[0],
+                color[1],
+                color[2],
+            ],
+        }
+    }
+}
+
+pub struct HybridFs<'a> {
+    pub texture: Option<(&'a Texture, Sampler)>,
+    pub shadow_map: Option<(&'a Texture, Sampler)>,
+    pub calc_specular: bool,
+    pub material_specular: [f32; 3],
+    pub light_specular: [f32; 3],
+    /// lightPosition0.xyz: towards the light, eye space, unit.
+    pub light_eye: [f32; 3],
+}
+
+fn dot3(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn normalize3(a: [f32; 3]) -> [f32; 3] {
+    let l = dot3(a, a).sqrt();
+    if l > 0.0 { [a[0] / l, a[1] / l, a[2] / l] } else { a }
+}
+
+/// GLSL reflect(I, N) = I − 2·dot(N, I)·N.
+fn reflect(i: [f32; 3], n: [f32; 3]) -> [f32; 3] {
+    let d = 2.0 * dot3(n, i);
+    [i[0] - d * n[0], i[1] - d * n[1], i[2] - d * n[2]]
+}
+
+/// Fig. 9 given its inputs: the blend of one fragment. `shadow_lookup` is shadow2DProj's result
+/// when the object is shadow-mapped.
+pub fn fig9(
+    surface: [f32; 3],
+    shadow_lookup: Option<f32>,
+    calc_specular: bool,
+    material_specular: [f32; 3],
+    light_specular: [f32; 3],
+    light_eye: [f32; 3],
+    v_eye: [f32; 3],
+    v_normal: [f32; 3],
+    vertex_color: [f32; 3],
+) -> [f32; 4] {
+    // reflectVec0 = normalize(reflect(-lightPosition0.xyz, vNormal));
+    let l = light_eye;
+    let reflect_vec0 = normalize3(reflect([-l[0], -l[1], -l[2]], v_normal));
+    // specular0 = vec3(0); lightDimming = vec3(0.6); shadow = vec3(0.4);
+    let mut specular0 = [0.0f32; 3];
+    let light_dimming = 0.6f32;
+    let mut shadow = 0.4f32;
+    // if (shadowMapped) shadow = shadow2DProj(shadowMap, texcoord3).rgb * vec3(0.4);
+    if let Some(s) = shadow_lookup {
+        shadow = s * 0.4;
+    }
+    // if (calcSpecular && shadow.r == 0.4 && frontMaterial.specular.r > 0.1)
+    //     specular0 = pow(max(dot(vEye, reflectVec0), 0.0), 64) * frontMaterial.specular.rgb;
+    if calc_specular && shadow == 0.4 && material_specular[0] > 0.1 {
+        let p = crate::math::powi_f32(dot3(v_eye, reflect_vec0).max(0.0), 64);
+        specular0 = [p * material_specular[0], p * material_specular[1], p * material_specular[2]];
+    }
+    // fragColor.rgb = (lightDimming + shadow) * (specular0 * light0.specular.rgb + vertexColor * surfaceColor.rgb);
+    let mut c = [0f32; 4];
+    for k in 0..3 {
+        c[k] = (light_dimming + shadow) * (specular0[k] * light_specular[k] + vertex_color[k] * surface[k]);
+    }
+    // fragColor.a = 1.0;
+    c[3] = 1.0;
+    c
+}
+
+impl FragmentShader<VARYINGS> for HybridFs<'_> {
+    fn shade(&self, f: &Fragment<VARYINGS>) -> Option<[f32; 4]> {
+        let v = &f.varyings;
+        // surfaceColor = texEnabled ? texture2D(decalMap, uv) : vec4(1.0);
+        let surface = match &self.texture {
+            Some((t, s)) => {
+                let c = t.sample(s, [v[0], v[1]], [f.dfdx(0), f.dfdx(1)], [f.dfdy(0), f.dfdy(1)]);
+                [c[0], c[1], c[2]]
+            }
+            None => [1.0; 3],
+        };
+        let lookup = self.shadow_map.as_ref().map(|(t, s)| t.shadow_proj(s, [v[2], v[3], v[4], v[5]]));
+        Some(fig9(
+            surface,
+            lookup,
+            self.calc_specular,
+            self.material_specular,
+            self.light_specular,
+            self.light_eye,
+            [v[6], v[7], v[8]],
+            [v[9], v[10], v[11]],
+            [v[12], v[13], v[14]],
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const UP: [f32; 3] = [0.0, 0.0, 1.0];
+
+    #[test]
+    fn lit_pixel_without_specular_is_the_vertex_colour() {
+        let c = fig9([1.0; 3], None, false, [0.0; 3], [1.0; 3], UP, UP, UP, [0.5, 0.25, 0.125]);
+        assert_eq!(c, [0.5, 0.25, 0.125, 1.0]); // (0.6 + 0.4) × colour
+    }
+
+    #[test]
+    fn shadow_mapped_pixel_keeps_sixty_percent() {
+        let c = fig9([0.5; 3], Some(0.0), true, [1.0; 3], [1.0; 3], UP, UP, UP, [1.0, 0.5, 0.0]);
+        assert_eq!(c, [0.6 * 0.5, 0.6 * 0.25, 0.0, 1.0]); // no specular in shadow
+        let lit = fig9([0.5; 3], Some(1.0), false, [1.0; 3], [1.0; 3], UP, UP, UP, [1.0, 0.5, 0.0]);
+        assert_eq!(lit, [0.5, 0.25, 0.0, 1.0]);
+        // In a PCF penumbra shadow ≠ 0.4: partly dimmed, and no specular either.
+        let pen = fig9([1.0; 3], Some(0.5), true, [1.0; 3], [1.0; 3], UP, UP, UP, [1.0; 3]);
+        assert!((pen[0] - 0.8).abs() < 1e-7);
+    }
+
+    #[test]
+    fn specular_at_the_mirror_direction() {
+        // Light and eye both along the normal: reflect(−L, N) = N, dot = 1, pow = 1.
+        let c = fig9([1.0; 3], None, true, [0.5, 0.2, 0.2], [1.0, 1.0, 0.5], UP, UP, UP, [0.1; 3]);
+        assert!(
+            (c[0] - (0.5 + 0.1)).abs() < 1e-6 && (c[1] - (0.2 + 0.1)).abs() < 1e-6 && (c[2] - (0.1 + 0.1)).abs() < 1e-6,
+            "{c:?}"
+        );
+        // specular.r ≤ 0.1: the paper's test turns it off.
+        let d = fig9([1.0; 3], None, true, [0.1, 0.9, 0.9], [1.0; 3], UP, UP, UP, [0.1; 3]);
+        assert_eq!(d, [0.1, 0.1, 0.1, 1.0]);
+        // Off the mirror direction by 60°: cos = 0.5, 0.5^64.
+        let eye = [0.0, (60f32.to_radians()).sin(), (60f32.to_radians()).cos()];
+        let e = fig9([1.0; 3], None, true, [1.0; 3], [1.0; 3], UP, eye, UP, [0.0; 3]);
+        assert!((e[0] - 0.5f32.powi(64)).abs() < 1e-22, "{e:?}");
+    }
+}

@@ -1,0 +1,94 @@
+//! The light of each frame (PAPER.md §3.1 step 4): its direction (turned by the scene's
+//! animation) and its SH coefficients, projected in closed form (the cone's zonal
+//! coefficients turned to the direction), by Monte Carlo over the paper's 10,000 samples, or by
+//! SH rotation of frame 0's coefficients.
+//!
+//! The cone is normalised to unit power (∫L = 1), so an unshadowed vertex facing the light gets
+//! L·T → cos θ, and the shader's vertex colour is cos θ × diffuse × light colour.
+
+use glam::DVec3;
+
+use crate::scene::{LightProjection, LightSpec};
+use crate::sh::lights::Light;
+use crate::sh::rotate::{self, ShRotation};
+use crate::sh::{SampleSet, ShTable, zonal};
+
+pub struct LightSh {
+    pub spec: LightSpec,
+    pub bands: usize,
+    table: Option<ShTable>,
+    frame0: Vec<f64>,
+}
+
+impl LightSh {
+    pub fn new(spec: &LightSpec, bands: usize, seed: u64) -> LightSh {
+        let table = (spec.projection == LightProjection::MonteCarlo)
+            .then(|| ShTable::new(SampleSet::stratified(crate::sh::PAPER_SAMPLES, seed), bands));
+        let mut l = LightSh { spec: spec.clone(), bands, table, frame0: vec![] };
+        l.frame0 = l.closed_form(0);
+        l
+    }
+
+    /// The rotation of frame k (about the animation axis, right-handed).
+    pub fn rotation(&self, frame: usize) -> [[f64; 3]; 3] {
+        let a = &self.spec.animation;
+        let axis = DVec3::from(a.axis).normalize_or(DVec3::Y);
+        rotate::axis_angle(axis.to_array(), (a.degrees_per_frame * frame as f64).to_radians())
+    }
+
+    /// The unit direction towards the light in frame k.
+    pub fn direction(&self, frame: usize) -> DVec3 {
+        let d = DVec3::from(self.spec.direction).normalize();
+        DVec3::from(rotate::mat_vec(&self.rotation(frame), d.to_array())).normalize()
+    }
+
+    fn closed_form(&self, frame: usize) -> Vec<f64> {
+        zonal::to_axis(
+            &zonal::cone_normalized(self.bands, self.spec.angle.to_radians()),
+            self.direction(frame).to_array(),
+        )
+    }
+
+    /// The light's SH coefficients in frame k.
+    pub fn coefficients(&self, frame: usize) -> Vec<f64> {
+        match self.spec.projection {
+            LightProjection::ClosedForm => self.closed_form(frame),
+            LightProjection::MonteCarlo => {
+                let light = Light::Directional {
+                    axis: self.direction(frame).to_array(),
+                    half_angle: self.spec.angle.to_radians(),
+                };
+                light
+                    .project_mc(self.table.as_ref().expect("table for Monte Carlo"))
+                    .unwrap_or_else(|_| self.closed_form(frame))
+            }
+            LightProjection::Rotation => {
+                if frame == 0 {
+                    self.frame0.clone()
+                } else {
+                    ShRotation::new(self.bands, self.rotation(frame)).apply(&self.frame0)
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_three_projections_agree() {
+        let spec = LightSpec { angle: 20.0, ..Default::default() };
+        let cf = LightSh::new(&spec, 4, 1);
+        let mc = LightSh::new(&LightSpec { projection: LightProjection::MonteCarlo, ..spec.clone() }, 4, 1);
+        let rot = LightSh::new(&LightSpec { projection: LightProjection::Rotation, ..spec.clone() }, 4, 1);
+        for frame in [0, 1, 7, 40] {
+            let (a, b, c) = (cf.coefficients(frame), mc.coefficients(frame), rot.coefficients(frame));
+            for i in 0..16 {
+                assert!((a[i] - c[i]).abs() < 1e-12, "rotation, frame {frame}, i={i}");
+                assert!((a[i] - b[i]).abs() < 0.03, "Monte Carlo, frame {frame}, i={i}: {} vs {}", a[i], b[i]);
+            }
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! The shadow-map pass (PAPER.md §2.2, §3.1 step 5): depth only, from the directional light,
+//! into a square f32 depth texture, with polygon offset against acne.
+//!
+//! The orthographic frustum is fitted to the bounding sphere of the casters and receivers, so
+//! every caster between the light and a receiver lands in the map whatever the light's
+//! direction; the light looks at the sphere's centre from 2r away along its direction.
+
+use glam::{DMat4, DVec3};
+
+use crate::raster::texture::Texture;
+use crate::raster::{
+    self, Attachments, CompareFunc, Exec, Framebuffer, NoColor, PolygonOffset, RasterState, Topology, VsOut,
+};
+use crate::scene::{Scene, ShadowSpec};
+
+pub struct ShadowMap {
+    pub texture: Texture,
+    /// World → light clip space.
+    pub light_vp: DMat4,
+    /// Light clip → texture coordinates: x, y, z ↦ 0.5·c + 0.5 (GL's bias matrix).
+    pub bias: DMat4,
+}
+
+pub struct WorldVs {
+    pub mvp: DMat4,
+}
+
+impl raster::VertexShader<0> for WorldVs {
+    type Vertex = DVec3;
+    fn shade(&self, p: &DVec3) -> VsOut<0> {
+        let c = self.mvp * p.extend(1.0);
+        VsOut { position: [c.x as f32, c.y as f32, c.z as f32, c.w as f32], varyings: [] }
+    }
+}
+
+/// The light's view-projection for `dir` (towards the light), fitted to `objects`.
+pub fn light_matrix(scene: &Scene, objects: &[usize], dir: DVec3) -> DMat4 {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for &i in objects {
+        let (a, b) = scene.objects[i].mesh.bounds();
+        lo = lo.min(DVec3::from(a));
+        hi = hi.max(DVec3::from(b));
+    }
+    let c = (lo + hi) * 0.5;
+    let r = ((hi - lo).length() * 0.5).max(1e-9);
+    let up = if dir.cross(DVec3::Y).length() > 1e-3 { DVec3::Y } else { DVec3::Z };
+    let view = crate::math::look_at(c + dir * 2.0 * r, c, up);
+    crate::math::ortho(-r, r, -r, r, r * 0.5, r * 3.5) * view
+}
+
+pub fn render(scene: &Scene, casters: &[usize], fit: &[usize], dir: DVec3, spec: &ShadowSpec) -> ShadowMap {
+    let light_vp = light_matrix(scene, fit, dir);
+    let n = spec.size;
+    let mut fb = Framebuffer::new(n, n, Attachments::DEPTH).expect("shadow size validated by the scene");
+    let mut st = RasterState::new(n, n).with_depth(CompareFunc::Less, true);
+    st.polygon_offset = Some(PolygonOffset { factor: spec.offset_factor, units: spec.offset_units });
+    let vs = WorldVs { mvp: light_vp };
+    for &i in casters {
+        let m = &scene.objects[i].mesh;
+        let verts: Vec<DVec3> = m.positions.iter().map(|p| DVec3::from(*p)).collect();
+        let idx: Vec<u32> = m.indices.iter().flatten().copied().collect();
+        raster::draw(&mut fb, &st, &vs, &NoColor, &verts, &idx, Topology::Triangles, Exec::Parallel)
+            .expect("mesh indices are validated");
+    }
+    let texture = Texture::r32f(n, n, &fb.read_depth(), false).expect("square texture of a valid size");
+    let bias = DMat4::from_translation(DVec3::splat(0.5)) * DMat4::from_scale(DVec3::splat(0.5));
+    ShadowMap { texture, light_vp, bias }
+}

@@ -1,0 +1,185 @@
+//! The hybrid renderer: the frame plan leaves out what a scene does not need, frames are the
+//! same bytes for 1 and 2 threads, a golden image, and the `render` command.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use prtref::render::{self, frame::Renderer, plan::FramePlan};
+use prtref::scene::{Scene, SceneFile};
+
+fn scene(text: &str) -> Scene {
+    let file: SceneFile = toml::from_str(text).unwrap();
+    Scene::from_file(file, Path::new("test.toml"), Path::new(".")).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("prtref-render-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const BOX_SCENE: &str = r#"
+[precompute]
+samples = 400
+hemicube_res = 16
+
+[image]
+width = 96
+height = 64
+
+[camera]
+eye = [2.2, 1.6, 2.6]
+target = [0.0, 0.3, 0.0]
+fovy = 40
+
+[light]
+direction = [0.6, 1.0, 0.3]
+angle = 12
+
+[shadow]
+size = 256
+
+[[object]]
+name = "cube"
+procedural = { kind = "box", min = [-0.5, 0.0, -0.5], max = [0.5, 1.0, 0.5] }
+transfer = "shadowed"
+material = { diffuse = [0.8, 0.3, 0.2], specular = [0.5, 0.5, 0.5] }
+
+[[object]]
+name = "ball"
+procedural = { kind = "box", min = [0.7, 0.0, 0.2], max = [1.0, 0.3, 0.5] }
+transfer = "unshadowed"
+material = { diffuse = [0.2, 0.5, 0.8], specular = [0.1, 0.9, 0.9] }
+
+[[object]]
+name = "floor"
+procedural = { kind = "floor", size = 4.0, divisions = 8, y = 0.0 }
+material = { diffuse = [0.7, 0.7, 0.7] }
+receives_shadow = true
+casts_shadow = false
+"#;
+
+#[test]
+fn plan_leaves_out_what_is_not_needed() {
+    let s = scene(BOX_SCENE);
+    let p = FramePlan::new(&s);
+    assert!(p.shadow_pass);
+    assert_eq!(p.casters, vec![0, 1]);
+    // SH only where there is transfer; precompute only for those.
+    assert_eq!(p.objects.iter().map(|o| o.sh).collect::<Vec<_>>(), [true, true, false]);
+    assert_eq!(p.transfer, vec![0, 1]);
+    // Specular only for specular.r > 0.1 (0.1 exactly is not enough: the paper's test).
+    assert_eq!(p.objects.iter().map(|o| o.specular).collect::<Vec<_>>(), [true, false, false]);
+    // The shadow lookup only where receives_shadow, no texture fetch without a texture.
+    assert_eq!(p.objects.iter().map(|o| o.shadow_lookup).collect::<Vec<_>>(), [false, false, true]);
+    assert!(p.objects.iter().all(|o| !o.texture));
+    let text = p.explain(&s);
+    assert!(text.contains("shadow pass: yes") && text.contains("transfer precompute: cube, ball"), "{text}");
+
+    // Nothing receives shadows: no shadow pass at all, and none runs.
+    let no_recv = scene(&BOX_SCENE.replace("receives_shadow = true", "receives_shadow = false"));
+    let p = FramePlan::new(&no_recv);
+    assert!(!p.shadow_pass && p.casters.is_empty() && p.objects.iter().all(|o| !o.shadow_lookup));
+    let transfer = vec![None; 3];
+    let no_sh = scene(
+        &BOX_SCENE
+            .replace("receives_shadow = true", "")
+            .replace("transfer = \"shadowed\"", "")
+            .replace("transfer = \"unshadowed\"", ""),
+    );
+    let r = Renderer::new(&no_sh, &transfer, 32, 24).unwrap();
+    assert!(r.plan.transfer.is_empty(), "no transfer precompute for objects without SH");
+    let (_, t) = r.render(0);
+    assert!(t.shadow_ms.is_none(), "a shadow pass ran without receivers");
+    // Nothing casts: no shadow pass either.
+    let no_cast = scene(
+        &BOX_SCENE
+            .replace("[[object]]\nname = \"cube\"", "[[object]]\nname = \"cube\"\ncasts_shadow = false")
+            .replace("[[object]]\nname = \"ball\"", "[[object]]\nname = \"ball\"\ncasts_shadow = false"),
+    );
+    assert!(!FramePlan::new(&no_cast).shadow_pass);
+}
+
+fn render_box(threads: usize, cache: &Path) -> Vec<u8> {
+    let s = scene(BOX_SCENE);
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+        let (transfer, _) = render::load_or_precompute(&s, cache).unwrap();
+        let r = Renderer::new(&s, &transfer, 96, 64).unwrap();
+        let (fb, t) = r.render(3);
+        assert!(t.shadow_ms.is_some());
+        fb.read_rgba8().into_iter().flatten().collect()
+    })
+}
+
+#[test]
+fn frames_are_identical_for_1_and_2_threads_and_match_the_golden_image() {
+    let cache = tmp("cache");
+    let a = render_box(1, &cache);
+    // The second run loads the cache written by the first.
+    assert!(cache.join("cube.prt").exists() && cache.join("ball.prt").exists() && !cache.join("floor.prt").exists());
+    let b = render_box(2, &cache);
+    assert!(a == b, "1 and 2 threads differ");
+    let c = render_box(2, &tmp("cache2"));
+    assert!(a == c, "a fresh precompute differs from the cached one");
+
+    let (w, h) = (96usize, 64usize);
+    let mut img = image::RgbaImage::new(w as u32, h as u32);
+    for y in 0..h {
+        for x in 0..w {
+            let i = 4 * (y * w + x);
+            img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba([a[i], a[i + 1], a[i + 2], a[i + 3]]));
+        }
+    }
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/render_box.png");
+    if std::env::var_os("PRTREF_BLESS").is_some() {
+        prtref::io::write_png_atomic(&img, &path).unwrap();
+        return;
+    }
+    let want = image::open(&path).expect("tests/golden/render_box.png (PRTREF_BLESS=1 to create)").to_rgba8();
+    let bad = img.pixels().zip(want.pixels()).filter(|(p, q)| p != q).count();
+    assert_eq!(bad, 0, "{bad} pixels differ from {}", path.display());
+}
+
+#[test]
+fn render_command() {
+    let d = tmp("cli");
+    let f = d.join("box.toml");
+    std::fs::write(&f, BOX_SCENE).unwrap();
+    let bin = env!("CARGO_BIN_EXE_prtref");
+    let out = Command::new(bin).args(["render", f.to_str().unwrap(), "--explain"]).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("shadow pass: yes"));
+    let png = d.join("box.png");
+    let exr = d.join("box.exr");
+    let out = Command::new(bin)
+        .args([
+            "render",
+            f.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+            "--float",
+            exr.to_str().unwrap(),
+            "--frames",
+            "3",
+            "--json",
+            "--cache",
+            d.join("c").to_str().unwrap(),
+            "--size",
+            "48x32",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        json.contains("\"frames\": 3") && json.contains("\"shadow\": {\"median_ms\"") && json.contains("\"fps\""),
+        "{json}"
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (48, 32));
+    assert!(image::open(&exr).is_ok());
+    for args in [&["--size", "0x5"][..], &["--frames", "0"]] {
+        let out = Command::new(bin).args(["render", f.to_str().unwrap()]).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+    }
+}
