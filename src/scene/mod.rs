@@ -103,6 +103,18 @@ pub enum Procedural {
         #[serde(default = "default_segments")]
         segments: usize,
     },
+    /// A UV sphere about the origin.
+    Sphere {
+        radius: f64,
+        #[serde(default = "default_rings")]
+        rings: usize,
+        #[serde(default = "default_segments")]
+        segments: usize,
+    },
+}
+
+fn default_rings() -> usize {
+    32
 }
 
 fn default_floor_size() -> f64 {
@@ -383,6 +395,14 @@ fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
         Procedural::Box { min, max, inward } => procedural::boxed(*min, *max, *inward).map_err(|e| e.0),
         Procedural::Well { radius, depth, outer, segments } => {
             procedural::well(*radius, *depth, *outer, *segments).map_err(|e| e.0)
+        }
+        Procedural::Sphere { radius, rings, segments } => {
+            if !(*radius > 0.0 && radius.is_finite()) || *rings > 4096 || *segments > 4096 {
+                return Err(format!(
+                    "sphere: radius must be positive and rings, segments ≤ 4096 (got {radius}, {rings}, {segments})"
+                ));
+            }
+            procedural::sphere(*radius, *rings, *segments).map_err(|e| e.0)
         }
     }
 }
