@@ -22,12 +22,19 @@ pub enum Format {
     R32F,
 }
 
+/// A level's texels, row 0 at t = 0 (GL's bottom row), as floats (RGBA8 as c/255). R32F keeps
+/// one float per texel (a 2048² shadow map is 16 MB, not 64).
+#[derive(Clone, Debug)]
+pub enum Texels {
+    Rgba(Vec<[f32; 4]>),
+    Red(Vec<f32>),
+}
+
 #[derive(Clone, Debug)]
 pub struct Level {
     pub width: usize,
     pub height: usize,
-    /// Row 0 is t = 0 (GL's bottom row), texels as floats (RGBA8 as c/255).
-    pub texels: Vec<[f32; 4]>,
+    pub data: Texels,
 }
 
 #[derive(Clone, Debug)]
@@ -106,9 +113,22 @@ fn scaled(u: f32, n: usize) -> f64 {
 }
 
 impl Level {
+    /// Texel (i, j) as RGBA (R32F reads as (r, 0, 0, 1)).
     #[inline]
-    fn texel(&self, i: usize, j: usize) -> [f32; 4] {
-        self.texels[j * self.width + i]
+    pub fn texel(&self, i: usize, j: usize) -> [f32; 4] {
+        match &self.data {
+            Texels::Rgba(t) => t[j * self.width + i],
+            Texels::Red(t) => [t[j * self.width + i], 0.0, 0.0, 1.0],
+        }
+    }
+
+    /// The red channel of texel (i, j).
+    #[inline]
+    pub fn red(&self, i: usize, j: usize) -> f32 {
+        match &self.data {
+            Texels::Rgba(t) => t[j * self.width + i][0],
+            Texels::Red(t) => t[j * self.width + i],
+        }
     }
 
     fn nearest(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
@@ -146,14 +166,15 @@ impl Texture {
     /// A texture from RGBA8 texels, row 0 at t = 0 (bottom). `mipmaps` builds the full chain.
     pub fn rgba8(width: usize, height: usize, texels: &[[u8; 4]], mipmaps: bool) -> Result<Texture, String> {
         check_size(width, height, texels.len())?;
-        let base = Level { width, height, texels: texels.iter().map(|p| p.map(|c| c as f32 / 255.0)).collect() };
+        let base =
+            Level { width, height, data: Texels::Rgba(texels.iter().map(|p| p.map(|c| c as f32 / 255.0)).collect()) };
         Ok(Texture::with_chain(Format::Rgba8, base, mipmaps))
     }
 
     /// A single-channel float texture (the red channel; g = b = 0, a = 1 as GL's R32F reads).
     pub fn r32f(width: usize, height: usize, texels: &[f32], mipmaps: bool) -> Result<Texture, String> {
         check_size(width, height, texels.len())?;
-        let base = Level { width, height, texels: texels.iter().map(|&r| [r, 0.0, 0.0, 1.0]).collect() };
+        let base = Level { width, height, data: Texels::Red(texels.to_vec()) };
         Ok(Texture::with_chain(Format::R32F, base, mipmaps))
     }
 
@@ -197,7 +218,12 @@ impl Texture {
                     texels.push(c);
                 }
             }
-            levels.push(Level { width: w, height: h, texels });
+            let data = if format == Format::R32F {
+                Texels::Red(texels.iter().map(|c: &[f32; 4]| c[0]).collect())
+            } else {
+                Texels::Rgba(texels)
+            };
+            levels.push(Level { width: w, height: h, data });
         }
         Texture { format, levels }
     }
@@ -269,7 +295,7 @@ impl Texture {
         let reference = (stpq[2] / q).clamp(0.0, 1.0);
         let func = s.compare.unwrap_or(CompareFunc::LessEqual);
         let base = &self.levels[0];
-        let pass = |i: usize, j: usize| if func.test(reference, base.texel(i, j)[0]) { 1.0 } else { 0.0 };
+        let pass = |i: usize, j: usize| if func.test(reference, base.red(i, j)) { 1.0 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
                 let i = wrap_index(floor_i64(scaled(uv[0], base.width)), base.width, s.wrap_s);
@@ -342,7 +368,7 @@ mod tests {
         assert_eq!(t.levels.len(), 3); // 4×2, 2×1, 1×1
         assert_eq!((t.levels[1].width, t.levels[1].height), (2, 1));
         // Level 1 texel 0 = mean of (0, 64, 0, 64) reds = 32, of (0, 0, 255, 255) greens = 127.5 → 128.
-        let l1 = t.levels[1].texels[0];
+        let l1 = t.levels[1].texel(0, 0);
         assert_eq!(l1[0], 32.0 / 255.0);
         assert_eq!(l1[1], 128.0 / 255.0);
         // ρ = 2 texels per pixel → λ = 1.
@@ -358,7 +384,7 @@ mod tests {
             assert!((c[k] - 0.5 * (a[k] + b[k])).abs() < 1e-6);
         }
         // Beyond the last level, the last level.
-        assert_eq!(t.sample_lod(&s, uv, 10.0), t.levels[2].texels[0]);
+        assert_eq!(t.sample_lod(&s, uv, 10.0), t.levels[2].texel(0, 0));
     }
 
     #[test]
