@@ -183,3 +183,29 @@ fn render_command() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
     }
 }
+
+#[test]
+fn comparison_modes_leave_out_their_stages() {
+    use prtref::render::frame::Mode;
+    let s = scene(BOX_SCENE);
+    let (transfer, _) = render::load_or_precompute(&s, &tmp("modes")).unwrap();
+    let r = Renderer::new(&s, &transfer, 96, 64).unwrap();
+    let (hybrid, th) = r.render_mode(0, Mode::Hybrid);
+    assert!(th.shadow_ms.is_some());
+    for m in [Mode::ShlOnly, Mode::ShlSpecular, Mode::FixedFunction, Mode::FixedFunctionPhong, Mode::Wireframe] {
+        let (fb, t) = r.render_mode(0, m);
+        assert!(t.shadow_ms.is_none(), "{m:?} ran a shadow pass");
+        assert_ne!(fb.read_rgba8(), hybrid.read_rgba8(), "{m:?} looks like the hybrid frame");
+    }
+    // SHL only never brightens a pixel above SHL + specular (specular only adds).
+    let (a, _) = r.render_mode(0, Mode::ShlOnly);
+    let (b, _) = r.render_mode(0, Mode::ShlSpecular);
+    assert!(a.read_color().iter().zip(b.read_color()).all(|(p, q)| (0..3).all(|k| p[k] <= q[k])));
+    // A wireframe leaves most of the image at the background colour.
+    let (wf, _) = r.render_mode(0, Mode::Wireframe);
+    let bg = wf.read_rgba8()[0];
+    let n_bg = wf.read_rgba8().iter().filter(|&&p| p == bg).count();
+    assert!(n_bg > 96 * 64 / 3, "{n_bg}");
+    assert_eq!(Mode::parse("wireframe"), Some(Mode::Wireframe));
+    assert_eq!(Mode::parse("nope"), None);
+}

@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use prtref::render::{self, frame::Renderer, plan::FramePlan};
+use prtref::render::frame::{Mode, Renderer};
+use prtref::render::{self, plan::FramePlan};
 use prtref::scene::Scene;
 
 use super::Failure;
@@ -32,6 +33,9 @@ pub struct RenderArgs {
     /// Print the frame plan (which passes and shader variants run) and stop.
     #[arg(long)]
     pub explain: bool,
+    /// hybrid | shl | shl-specular | fixed-function | fixed-function-phong | wireframe
+    #[arg(long, default_value = "hybrid")]
+    pub mode: String,
     /// Where the transfer cache lives (default out/prt/SCENE-STEM).
     #[arg(long)]
     pub cache: Option<PathBuf>,
@@ -60,6 +64,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     if a.frames == 0 {
         return Err(Failure::Usage("--frames must be at least 1".into()));
     }
+    let mode = Mode::parse(&a.mode).ok_or_else(|| {
+        Failure::Usage(format!(
+            "--mode '{}': expected hybrid, shl, shl-specular, fixed-function, fixed-function-phong or wireframe",
+            a.mode
+        ))
+    })?;
     let pool = super::thread_pool(a.threads)?;
     let scene = Scene::load(&a.scene).map_err(Failure::Run)?;
     if a.explain {
@@ -79,7 +89,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let mut times = vec![];
     let mut first = None;
     for f in 0..a.frames {
-        let (fb, t) = pool.install(|| renderer.render(f));
+        let (fb, t) = pool.install(|| renderer.render_mode(f, mode));
         if f == 0 {
             first = Some(fb);
         }

@@ -21,6 +21,38 @@ pub struct DrawObject {
     pub texture: Option<Texture>,
 }
 
+/// What a frame shows: the paper's hybrid shading, its stages alone (the figures' panels), or
+/// the comparison looks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// SH + shadow map + Phong specular, each where the plan has it (Fig. 8/9).
+    Hybrid,
+    /// SH lighting only: no shadow map, no specular (Fig. 10 second panel).
+    ShlOnly,
+    /// SH + specular, no shadow map (Fig. 10 third panel).
+    ShlSpecular,
+    /// OpenGL 1.x fixed function, lit per vertex (Gouraud).
+    FixedFunction,
+    /// The same lighting per pixel (Phong shading, Fig. 6's right half).
+    FixedFunctionPhong,
+    /// Polygon mode LINE in a flat colour (Fig. 10 first panel).
+    Wireframe,
+}
+
+impl Mode {
+    pub fn parse(s: &str) -> Option<Mode> {
+        Some(match s {
+            "hybrid" => Mode::Hybrid,
+            "shl" => Mode::ShlOnly,
+            "shl-specular" => Mode::ShlSpecular,
+            "fixed-function" => Mode::FixedFunction,
+            "fixed-function-phong" => Mode::FixedFunctionPhong,
+            "wireframe" => Mode::Wireframe,
+            _ => return None,
+        })
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FrameTimes {
     pub light_ms: f64,
@@ -129,6 +161,12 @@ impl<'a> Renderer<'a> {
     }
 
     pub fn render(&self, frame: usize) -> (Framebuffer, FrameTimes) {
+        self.render_mode(frame, Mode::Hybrid)
+    }
+
+    /// One frame in the given mode; the stages a mode leaves out do not run.
+    pub fn render_mode(&self, frame: usize, mode: Mode) -> (Framebuffer, FrameTimes) {
+        use super::fixed_function::{FixedFs, FixedLight, FixedMaterial, FixedVs, FlatFs};
         let t0 = Instant::now();
         let scene = self.scene;
         let (w, h) = (self.width, self.height);
@@ -145,7 +183,7 @@ impl<'a> Renderer<'a> {
         let light_ms = t0.elapsed().as_secs_f64() * 1e3;
         // 5. The shadow map, only when planned.
         let t1 = Instant::now();
-        let shadow = self.plan.shadow_pass.then(|| {
+        let shadow = (self.plan.shadow_pass && mode == Mode::Hybrid).then(|| {
             let fit: Vec<usize> = (0..scene.objects.len())
                 .filter(|&i| scene.objects[i].casts_shadow || scene.objects[i].receives_shadow)
                 .collect();
@@ -159,10 +197,43 @@ impl<'a> Renderer<'a> {
         fb.clear_color([bg[0], bg[1], bg[2], 1.0]);
         let (view, proj) = camera(scene, w as f64 / h as f64);
         let light_eye = (DMat3::from_mat4(view) * dir).normalize();
-        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        let mut st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        if mode == Mode::Wireframe {
+            st.polygon_mode = raster::PolygonMode::Line;
+            st.depth_func = CompareFunc::LessEqual;
+        }
+        let l_eye = [light_eye.x as f32, light_eye.y as f32, light_eye.z as f32];
         let shadow_sampler = Sampler::shadow(if scene.shadow.pcf { Filter::Linear } else { Filter::Nearest });
         for (p, obj) in self.plan.objects.iter().zip(&self.objects) {
             let o = &scene.objects[p.index];
+            let fixed_light = FixedLight { l_eye, diffuse: color, specular: scene.light.specular };
+            let fixed_mat = FixedMaterial {
+                diffuse: o.material.diffuse,
+                specular: o.material.specular,
+                shininess: o.material.shininess,
+            };
+            if matches!(mode, Mode::FixedFunction | Mode::FixedFunctionPhong | Mode::Wireframe) {
+                let per_vertex = mode != Mode::FixedFunctionPhong;
+                let vs = FixedVs { view, proj, light: fixed_light, material: fixed_mat, per_vertex };
+                let (v, i) = (&obj.vertices, &obj.indices);
+                let r = if mode == Mode::Wireframe {
+                    raster::draw(
+                        &mut fb,
+                        &st,
+                        &vs,
+                        &FlatFs([0.85, 0.85, 0.8]),
+                        v,
+                        i,
+                        Topology::Triangles,
+                        Exec::Parallel,
+                    )
+                } else {
+                    let fs = FixedFs { light: fixed_light, material: fixed_mat, per_vertex };
+                    raster::draw(&mut fb, &st, &vs, &fs, v, i, Topology::Triangles, Exec::Parallel)
+                };
+                r.expect("mesh indices are validated");
+                continue;
+            }
             let shadow_matrix = shadow.as_ref().map_or(DMat4::IDENTITY, |s| s.bias * s.light_vp);
             let vs = HybridVs {
                 view,
@@ -177,10 +248,10 @@ impl<'a> Renderer<'a> {
             let fs = HybridFs {
                 texture: obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT)),
                 shadow_map: if p.shadow_lookup { shadow.as_ref().map(|s| (&s.texture, shadow_sampler)) } else { None },
-                calc_specular: p.specular,
+                calc_specular: p.specular && mode != Mode::ShlOnly,
                 material_specular: o.material.specular,
                 light_specular: scene.light.specular,
-                light_eye: [light_eye.x as f32, light_eye.y as f32, light_eye.z as f32],
+                light_eye: l_eye,
             };
             raster::draw(&mut fb, &st, &vs, &fs, &obj.vertices, &obj.indices, Topology::Triangles, Exec::Parallel)
                 .expect("mesh indices are validated");
