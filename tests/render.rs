@@ -201,11 +201,11 @@ fn comparison_modes_leave_out_their_stages() {
     let (a, _) = r.render_mode(0, Mode::ShlOnly);
     let (b, _) = r.render_mode(0, Mode::ShlSpecular);
     assert!(a.read_color().iter().zip(b.read_color()).all(|(p, q)| (0..3).all(|k| p[k] <= q[k])));
-    // A wireframe leaves most of the image at the background colour.
+    // A wireframe leaves the faces' interiors at the background colour.
     let (wf, _) = r.render_mode(0, Mode::Wireframe);
     let bg = wf.read_rgba8()[0];
-    let n_bg = wf.read_rgba8().iter().filter(|&&p| p == bg).count();
-    assert!(n_bg > 96 * 64 / 3, "{n_bg}");
+    let count = |fb: &prtref::raster::Framebuffer| fb.read_rgba8().iter().filter(|&&p| p == bg).count();
+    assert!(count(&wf) > count(&hybrid) + 500, "{} vs {}", count(&wf), count(&hybrid));
     assert_eq!(Mode::parse("wireframe"), Some(Mode::Wireframe));
     assert_eq!(Mode::parse("nope"), None);
 }
