@@ -12,7 +12,7 @@ use super::plan::FramePlan;
 use super::shadow;
 use crate::raster::texture::{Filter, Sampler, Texture};
 use crate::raster::{self, Attachments, CompareFunc, Exec, Framebuffer, RasterState, Topology};
-use crate::scene::Scene;
+use crate::scene::{Scene, TextureSource};
 
 /// The renderer's copy of an object: vertices with their transfer, and its texture.
 pub struct DrawObject {
@@ -127,34 +127,51 @@ impl<'a> Renderer<'a> {
             if plan.objects[i].sh && coeffs.is_none_or(|c| c.len() != o.mesh.positions.len() * n2) {
                 return Err(format!("object '{}': transfer missing or of the wrong size", o.name));
             }
-            // Per-vertex UVs: the first corner that names a vertex gives it its coordinate.
-            let mut uv = vec![[0.0f32; 2]; o.mesh.positions.len()];
-            if let Some(cu) = &o.mesh.corner_uvs {
-                for (t, tri) in o.mesh.indices.iter().enumerate() {
-                    for c in 0..3 {
-                        uv[tri[c] as usize] = cu[3 * t + c];
-                    }
+            // Render vertices: one per (welded vertex, uv) pair, so a vertex on a UV seam is
+            // split for texturing while both copies share its one transfer vector.
+            let vertex = |v: usize, uv: [f32; 2]| {
+                let mut sh = [0f32; 16];
+                if let Some(c) = coeffs {
+                    sh[..n2].copy_from_slice(&c[v * n2..(v + 1) * n2]);
                 }
-            }
-            let vertices = (0..o.mesh.positions.len())
-                .map(|v| {
-                    let mut sh = [0f32; 16];
-                    if let Some(c) = coeffs {
-                        sh[..n2].copy_from_slice(&c[v * n2..(v + 1) * n2]);
+                HybridVertex {
+                    position: DVec3::from(o.mesh.positions[v]),
+                    normal: DVec3::from(o.mesh.normals[v]),
+                    uv,
+                    sh,
+                }
+            };
+            let (vertices, indices): (Vec<HybridVertex>, Vec<u32>) = match &o.mesh.corner_uvs {
+                None => (
+                    (0..o.mesh.positions.len()).map(|v| vertex(v, [0.0; 2])).collect(),
+                    o.mesh.indices.iter().flatten().copied().collect(),
+                ),
+                Some(cu) => {
+                    let mut map: std::collections::HashMap<(u32, [u32; 2]), u32> = std::collections::HashMap::new();
+                    let mut verts = vec![];
+                    let mut idx = Vec::with_capacity(3 * o.mesh.indices.len());
+                    for (t, tri) in o.mesh.indices.iter().enumerate() {
+                        for c in 0..3 {
+                            let uv = cu[3 * t + c];
+                            let key = (tri[c], uv.map(f32::to_bits));
+                            let id = *map.entry(key).or_insert_with(|| {
+                                verts.push(vertex(tri[c] as usize, uv));
+                                (verts.len() - 1) as u32
+                            });
+                            idx.push(id);
+                        }
                     }
-                    HybridVertex {
-                        position: DVec3::from(o.mesh.positions[v]),
-                        normal: DVec3::from(o.mesh.normals[v]),
-                        uv: uv[v],
-                        sh,
-                    }
-                })
-                .collect();
+                    (verts, idx)
+                }
+            };
             let texture = match &o.texture {
-                Some(p) if plan.objects[i].texture => Some(Texture::load_rgba8(p, true)?),
+                Some(TextureSource::File(p)) if plan.objects[i].texture => Some(Texture::load_rgba8(p, true)?),
+                Some(TextureSource::Wood) if plan.objects[i].texture => {
+                    Some(Texture::rgba8(256, 256, &crate::scene::procedural::wood_texture(256), true)?)
+                }
                 _ => None,
             };
-            objects.push(DrawObject { vertices, indices: o.mesh.indices.iter().flatten().copied().collect(), texture });
+            objects.push(DrawObject { vertices, indices, texture });
         }
         let light = LightSh::new(&scene.light, bands, scene.settings.seed);
         Ok(Renderer { scene, plan, objects, light, width, height })

@@ -172,6 +172,30 @@ impl Mesh {
         Mesh::build(name, name, positions, tris, None, None)
     }
 
+    /// The same with texture coordinates per face corner (3 per triangle).
+    pub fn from_triangles_uv(
+        name: &str,
+        positions: Vec<[f64; 3]>,
+        tris: Vec<[u32; 3]>,
+        corner_uvs: Vec<[f32; 2]>,
+    ) -> Result<Mesh, MeshError> {
+        if corner_uvs.len() != 3 * tris.len() {
+            return Err(err(format!("{name}: {} corner uvs for {} triangles", corner_uvs.len(), tris.len())));
+        }
+        Mesh::build(name, name, positions, tris, None, Some(corner_uvs))
+    }
+
+    /// With per-face corners kept apart (no welding): for hard-edged procedural solids whose faces
+    /// must keep their own normals, like the bookshelf's boards.
+    pub fn from_triangles_uv_unwelded(
+        name: &str,
+        positions: Vec<[f64; 3]>,
+        tris: Vec<[u32; 3]>,
+        corner_uvs: Vec<[f32; 2]>,
+    ) -> Result<Mesh, MeshError> {
+        Mesh::build_with(name, name, positions, tris, None, Some(corner_uvs), false)
+    }
+
     /// Welds, drops degenerate faces and unused vertices, and computes normals.
     fn build(
         name: &str,
@@ -180,6 +204,18 @@ impl Mesh {
         tris: Vec<[u32; 3]>,
         corner_normals: Option<Vec<[f64; 3]>>,
         corner_uvs: Option<Vec<[f32; 2]>>,
+    ) -> Result<Mesh, MeshError> {
+        Mesh::build_with(name, source, positions, tris, corner_normals, corner_uvs, true)
+    }
+
+    fn build_with(
+        name: &str,
+        source: &str,
+        positions: Vec<[f64; 3]>,
+        tris: Vec<[u32; 3]>,
+        corner_normals: Option<Vec<[f64; 3]>>,
+        corner_uvs: Option<Vec<[f32; 2]>>,
+        weld_positions: bool,
     ) -> Result<Mesh, MeshError> {
         if let Some(i) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(err(format!("{source}: vertex {} has a non-finite coordinate", i + 1)));
@@ -197,6 +233,11 @@ impl Mesh {
         let mut remap = vec![0u32; positions.len()];
         let mut welded: Vec<[f64; 3]> = vec![];
         for (i, p) in positions.iter().enumerate() {
+            if !weld_positions {
+                welded.push(*p);
+                remap[i] = i as u32;
+                continue;
+            }
             let key = p.map(|c| (c + 0.0).to_bits());
             let id = *weld.entry(key).or_insert_with(|| {
                 welded.push(*p);

@@ -103,6 +103,17 @@ pub enum Procedural {
         #[serde(default = "default_segments")]
         segments: usize,
     },
+    /// The paper's bookshelf (Fig. 12): 7 boards, 78 triangles, with texture coordinates.
+    Bookshelf {
+        #[serde(default = "default_shelf_width")]
+        width: f64,
+        #[serde(default = "default_shelf_height")]
+        height: f64,
+        #[serde(default = "default_shelf_depth")]
+        depth: f64,
+        #[serde(default = "default_shelf_board")]
+        board: f64,
+    },
     /// A UV sphere about the origin.
     Sphere {
         radius: f64,
@@ -115,6 +126,26 @@ pub enum Procedural {
 
 fn default_rings() -> usize {
     32
+}
+fn default_shelf_width() -> f64 {
+    1.0
+}
+fn default_shelf_height() -> f64 {
+    1.6
+}
+fn default_shelf_depth() -> f64 {
+    0.35
+}
+fn default_shelf_board() -> f64 {
+    0.04
+}
+
+/// Where a decal texture comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TextureSource {
+    File(PathBuf),
+    /// `texture = "procedural:wood"`: generated at load (procedural::wood_texture, 256²).
+    Wood,
 }
 
 fn default_floor_size() -> f64 {
@@ -181,8 +212,8 @@ pub struct Object {
     /// Where the geometry came from (a file path or "procedural floor").
     pub source: String,
     pub material: MaterialSpec,
-    /// The decal texture's resolved path, checked to exist.
-    pub texture: Option<PathBuf>,
+    /// The decal texture: a file checked to exist, or generated.
+    pub texture: Option<TextureSource>,
     pub casts_shadow: bool,
     pub receives_shadow: bool,
 }
@@ -295,13 +326,14 @@ impl Scene {
             if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
                 return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
             }
-            let texture = match &m.texture {
+            let texture = match m.texture.as_deref() {
+                Some("procedural:wood") => Some(TextureSource::Wood),
                 Some(t) => {
                     let path = base.join(t);
                     if !path.is_file() {
                         return Err(format!("{what}: material.texture '{}' not found", path.display()));
                     }
-                    Some(path)
+                    Some(TextureSource::File(path))
                 }
                 None => None,
             };
@@ -395,6 +427,14 @@ fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
         Procedural::Box { min, max, inward } => procedural::boxed(*min, *max, *inward).map_err(|e| e.0),
         Procedural::Well { radius, depth, outer, segments } => {
             procedural::well(*radius, *depth, *outer, *segments).map_err(|e| e.0)
+        }
+        Procedural::Bookshelf { width, height, depth, board } => {
+            let ok = [*width, *height, *depth, *board].iter().all(|v| *v > 0.0 && v.is_finite())
+                && 2.0 * board < width.min(*height);
+            if !ok {
+                return Err("bookshelf: sizes must be positive and boards thinner than half the shelf".into());
+            }
+            procedural::bookshelf(*width, *height, *depth, *board).map_err(|e| e.0)
         }
         Procedural::Sphere { radius, rings, segments } => {
             if !(*radius > 0.0 && radius.is_finite()) || *rings > 4096 || *segments > 4096 {

@@ -133,6 +133,80 @@ pub fn sphere(r: f64, rings: usize, segments: usize) -> Result<Mesh, MeshError> 
     Mesh::from_triangles("sphere", p, t)
 }
 
+/// The paper's bookshelf (Fig. 12, 76 triangles there): two sides, top, bottom, back and two
+/// shelves, each a box, `width` × `height` × `depth` with boards `board` thick, standing on
+/// y = 0 with its open front towards +z. Faces resting on the floor are left out (78 triangles).
+/// Texture coordinates are planar per face, 2 repeats per unit, for the wood texture.
+pub fn bookshelf(width: f64, height: f64, depth: f64, board: f64) -> Result<Mesh, MeshError> {
+    let (w, h, d, t) = (width, height, depth, board);
+    let parts = [
+        ([0.0, 0.0, 0.0], [t, h, d]),
+        ([w - t, 0.0, 0.0], [w, h, d]),
+        ([t, h - t, 0.0], [w - t, h, d]),
+        ([t, 0.0, 0.0], [w - t, t, d]),
+        ([t, t, 0.0], [w - t, h - t, t * 0.5]),
+        ([t, h / 3.0, t * 0.5], [w - t, h / 3.0 + t, d]),
+        ([t, 2.0 * h / 3.0, t * 0.5], [w - t, 2.0 * h / 3.0 + t, d]),
+    ];
+    let mut p: Vec<[f64; 3]> = vec![];
+    let mut tris = vec![];
+    let mut uvs = vec![];
+    for (lo, hi) in parts {
+        // Each face as its own 4 corners (faces do not share vertices across a box edge, so
+        // each keeps its own normal and uv).
+        for axis in 0..3 {
+            for side in 0..2 {
+                let fixed = if side == 0 { lo[axis] } else { hi[axis] };
+                if axis == 1 && side == 0 && lo[1] == 0.0 {
+                    continue; // rests on the floor
+                }
+                let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                let corner = |a: f64, b: f64| {
+                    let mut q = [0.0; 3];
+                    q[axis] = fixed;
+                    q[u] = a;
+                    q[v] = b;
+                    q
+                };
+                let base = p.len() as u32;
+                for (a, b) in [(lo[u], lo[v]), (hi[u], lo[v]), (hi[u], hi[v]), (lo[u], hi[v])] {
+                    p.push(corner(a, b));
+                }
+                // (u, v, axis) is right-handed, so (u, v) counter-clockwise faces +axis.
+                let q = if side == 1 { [[0, 1, 2], [0, 2, 3]] } else { [[0, 2, 1], [0, 3, 2]] };
+                for tri in q {
+                    tris.push(tri.map(|k| base + k));
+                    for k in tri {
+                        let c = p[(base + k) as usize];
+                        uvs.push([(2.0 * c[u]) as f32, (2.0 * c[v]) as f32]);
+                    }
+                }
+            }
+        }
+    }
+    // Not welded: boards are hard-edged, each face keeps its own normal and uv. (The transfer is
+    // then per face corner, which is what flat boards want.)
+    Mesh::from_triangles_uv_unwelded("bookshelf", p, tris, uvs)
+}
+
+/// A procedural wood texture (rings along the grain, fine streaks), `size`², deterministic.
+pub fn wood_texture(size: usize) -> Vec<[u8; 4]> {
+    let mut out = Vec::with_capacity(size * size);
+    for j in 0..size {
+        for i in 0..size {
+            let (x, y) = (i as f64 / size as f64, j as f64 / size as f64);
+            let r =
+                libm::sqrt((x - 0.3) * (x - 0.3) * 40.0 + (y * 0.15) * (y * 0.15)) * 14.0 + 1.5 * libm::sin(y * 19.0);
+            let ring = 0.5 + 0.5 * libm::sin(r * std::f64::consts::TAU);
+            let streak = 0.5 + 0.5 * libm::sin(x * 210.0 + 3.0 * libm::sin(y * 7.0));
+            let k = 0.72 + 0.18 * ring + 0.1 * streak;
+            let c = [0.62 * k, 0.40 * k, 0.22 * k];
+            out.push([(c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8, 255]);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,6 +239,18 @@ mod tests {
             let d: f64 = (0..3).map(|k| p[k] / 2.0 * n[k]).sum();
             assert!(d > 0.999, "{p:?} {n:?}");
         }
+    }
+
+    #[test]
+    fn bookshelf_has_about_the_papers_triangle_count() {
+        let b = bookshelf(1.0, 1.6, 0.35, 0.04).unwrap();
+        assert_eq!(b.indices.len(), 78);
+        assert_eq!(b.corner_uvs.as_ref().unwrap().len(), 3 * 78);
+        // Every face normal is axis-aligned (faces keep their own vertices).
+        for n in &b.normals {
+            assert!(n.iter().filter(|c| c.abs() > 0.999).count() == 1, "{n:?}");
+        }
+        assert_eq!(wood_texture(8), wood_texture(8));
     }
 
     #[test]
