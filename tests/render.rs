@@ -209,3 +209,24 @@ fn comparison_modes_leave_out_their_stages() {
     assert_eq!(Mode::parse("wireframe"), Some(Mode::Wireframe));
     assert_eq!(Mode::parse("nope"), None);
 }
+
+#[test]
+fn demo_and_figures_commands() {
+    let d = tmp("demo");
+    let bin = env!("CARGO_BIN_EXE_prtref");
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let out = Command::new(bin)
+        .current_dir(&d)
+        .args(["demo", "--frames", "2", "--out", d.join("o").to_str().unwrap(), "--models", models.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for f in ["frame_000.png", "frame_001.png", "fig06_gouraud_vs_phong.png", "fig12_bookshelf.png"] {
+        assert!(d.join("o").join(f).is_file(), "{f}: {text}");
+    }
+    // Frames differ: the light moves.
+    assert_ne!(std::fs::read(d.join("o/frame_000.png")).unwrap(), std::fs::read(d.join("o/frame_001.png")).unwrap());
+    // Figures that need external meshes are skipped with a message, not failed.
+    assert!(text.contains("fig10_car.png: skipped"), "{text}");
+}

@@ -1,5 +1,6 @@
 //! Argument parsing (clap derive) and dispatch to the pipeline stages.
 
+mod figures;
 mod precompute;
 mod render;
 mod sh;
@@ -18,6 +19,10 @@ pub struct Cli {
 pub enum Command {
     /// Per-vertex PRT transfer for a scene (hemi-cube or ray-cast visibility).
     Precompute(precompute::PrecomputeArgs),
+    /// The default demo: precompute (cached) and render models/demo.toml, frames and figures.
+    Demo(figures::DemoArgs),
+    /// The paper's figures 6, 10, 11 and 12 as labelled sheets (skipped where a mesh is absent).
+    Figures(figures::FiguresArgs),
     /// Render a scene with the hybrid method (SH lighting + shadow map + Phong specular).
     Render(render::RenderArgs),
     /// Spherical-harmonics tools: evaluate the basis, project lights.
@@ -39,6 +44,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Sh { command } => sh::run(command),
         Command::Precompute(a) => precompute::run(a),
         Command::Render(a) => render::run(a),
+        Command::Demo(a) => figures::demo(a),
+        Command::Figures(a) => figures::figures(a),
     }
 }
 

@@ -64,19 +64,22 @@ impl VertexShader<VARYINGS> for FixedVs {
         let nf = [n.x as f32, n.y as f32, n.z as f32];
         let c = if self.per_vertex { gl_lighting(nf, &self.light, &self.material) } else { [0.0; 3] };
         let mut var = [0f32; VARYINGS];
+        var[0..2].copy_from_slice(&v.uv);
         var[9..12].copy_from_slice(&nf);
         var[12..15].copy_from_slice(&c);
         VsOut { position: [clip.x as f32, clip.y as f32, clip.z as f32, clip.w as f32], varyings: var }
     }
 }
 
-pub struct FixedFs {
+/// With a decal texture the lit colour is modulated by it (GL_MODULATE, uv in varyings 0–1).
+pub struct FixedFs<'a> {
     pub light: FixedLight,
     pub material: FixedMaterial,
     pub per_vertex: bool,
+    pub texture: Option<(&'a crate::raster::texture::Texture, crate::raster::texture::Sampler)>,
 }
 
-impl FragmentShader<VARYINGS> for FixedFs {
+impl FragmentShader<VARYINGS> for FixedFs<'_> {
     fn shade(&self, f: &Fragment<VARYINGS>) -> Option<[f32; 4]> {
         let v = &f.varyings;
         let c = if self.per_vertex {
@@ -86,7 +89,11 @@ impl FragmentShader<VARYINGS> for FixedFs {
             let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-30);
             gl_lighting([n[0] / l, n[1] / l, n[2] / l], &self.light, &self.material)
         };
-        Some([c[0], c[1], c[2], 1.0])
+        let t = match &self.texture {
+            Some((tex, s)) => tex.sample(s, [v[0], v[1]], [f.dfdx(0), f.dfdx(1)], [f.dfdy(0), f.dfdy(1)]),
+            None => [1.0; 4],
+        };
+        Some([c[0] * t[0], c[1] * t[1], c[2] * t[2], 1.0])
     }
 }
 

@@ -245,7 +245,8 @@ impl<'a> Renderer<'a> {
                         Exec::Parallel,
                     )
                 } else {
-                    let fs = FixedFs { light: fixed_light, material: fixed_mat, per_vertex };
+                    let texture = obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT));
+                    let fs = FixedFs { light: fixed_light, material: fixed_mat, per_vertex, texture };
                     raster::draw(&mut fb, &st, &vs, &fs, v, i, Topology::Triangles, Exec::Parallel)
                 };
                 r.expect("mesh indices are validated");

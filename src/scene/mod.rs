@@ -114,6 +114,23 @@ pub enum Procedural {
         #[serde(default = "default_shelf_board")]
         board: f64,
     },
+    /// A (p, q) torus knot tube about the y axis (the demo's self-shadowing object).
+    TorusKnot {
+        #[serde(default = "default_knot_p")]
+        p: u32,
+        #[serde(default = "default_knot_q")]
+        q: u32,
+        #[serde(default = "default_knot_big")]
+        radius: f64,
+        #[serde(default = "default_knot_small")]
+        swing: f64,
+        #[serde(default = "default_knot_tube")]
+        tube: f64,
+        #[serde(default = "default_knot_segments")]
+        segments: usize,
+        #[serde(default = "default_knot_sides")]
+        sides: usize,
+    },
     /// A UV sphere about the origin.
     Sphere {
         radius: f64,
@@ -126,6 +143,27 @@ pub enum Procedural {
 
 fn default_rings() -> usize {
     32
+}
+fn default_knot_p() -> u32 {
+    2
+}
+fn default_knot_q() -> u32 {
+    3
+}
+fn default_knot_big() -> f64 {
+    0.5
+}
+fn default_knot_small() -> f64 {
+    0.22
+}
+fn default_knot_tube() -> f64 {
+    0.1
+}
+fn default_knot_segments() -> usize {
+    256
+}
+fn default_knot_sides() -> usize {
+    16
 }
 fn default_shelf_width() -> f64 {
     1.0
@@ -435,6 +473,15 @@ fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
                 return Err("bookshelf: sizes must be positive and boards thinner than half the shelf".into());
             }
             procedural::bookshelf(*width, *height, *depth, *board).map_err(|e| e.0)
+        }
+        Procedural::TorusKnot { p, q, radius, swing, tube, segments, sides } => {
+            if *segments > 65536
+                || *sides > 1024
+                || !(*radius > 0.0 && *swing >= 0.0 && radius.is_finite() && swing.is_finite())
+            {
+                return Err("torus knot: radius > 0, swing ≥ 0, segments ≤ 65536, sides ≤ 1024".into());
+            }
+            procedural::torus_knot(*p, *q, *radius, *swing, *tube, *segments, *sides).map_err(|e| e.0)
         }
         Procedural::Sphere { radius, rings, segments } => {
             if !(*radius > 0.0 && radius.is_finite()) || *rings > 4096 || *segments > 4096 {

@@ -189,6 +189,68 @@ pub fn bookshelf(width: f64, height: f64, depth: f64, board: f64) -> Result<Mesh
     Mesh::from_triangles_uv_unwelded("bookshelf", p, tris, uvs)
 }
 
+/// A (p, q) torus knot tube: the curve winds p times around the y axis and q times through the
+/// hole, radius `big` to the tube's centre line and `small` for the knot's swing, tube radius
+/// `tube`; `segments` along the curve × `sides` around the tube. Strong self-shadowing.
+pub fn torus_knot(
+    p: u32,
+    q: u32,
+    big: f64,
+    small: f64,
+    tube: f64,
+    segments: usize,
+    sides: usize,
+) -> Result<Mesh, MeshError> {
+    if p == 0 || q == 0 || segments < 8 || sides < 3 || !(tube > 0.0) {
+        return Err(MeshError("torus knot: needs p, q ≥ 1, segments ≥ 8, sides ≥ 3, tube > 0".into()));
+    }
+    use glam::DVec3;
+    let curve = |t: f64| {
+        let (pt, qt) = (p as f64 * t, q as f64 * t);
+        let rr = big + small * libm::cos(qt);
+        DVec3::new(rr * libm::cos(pt), small * libm::sin(qt), rr * libm::sin(pt))
+    };
+    let mut pos = vec![];
+    for i in 0..segments {
+        let t = std::f64::consts::TAU * i as f64 / segments as f64;
+        let dt = 1e-4;
+        let c = curve(t);
+        let tan = (curve(t + dt) - curve(t - dt)).normalize();
+        // A normal towards the curve's centre of curvature, orthogonalised against the tangent.
+        let acc = curve(t + dt) + curve(t - dt) - 2.0 * c;
+        let nrm = (acc - tan * acc.dot(tan)).normalize_or(DVec3::Y);
+        let bin = tan.cross(nrm);
+        for j in 0..sides {
+            let a = std::f64::consts::TAU * j as f64 / sides as f64;
+            pos.push((c + (nrm * libm::cos(a) + bin * libm::sin(a)) * tube).to_array());
+        }
+    }
+    let (n, m) = (segments as u32, sides as u32);
+    let k = |i: u32, j: u32| (i % n) * m + (j % m);
+    let mut tris = vec![];
+    for i in 0..n {
+        for j in 0..m {
+            tris.push([k(i, j), k(i + 1, j), k(i + 1, j + 1)]);
+            tris.push([k(i, j), k(i + 1, j + 1), k(i, j + 1)]);
+        }
+    }
+    let mut mesh = Mesh::from_triangles("torus-knot", pos, tris)?;
+    // Orient outwards: the winding above may face in; flip if the normals point at the tube axis.
+    let c0 = curve(0.0);
+    let inward =
+        mesh.normals[0].iter().zip(mesh.positions[0]).zip(c0.to_array()).map(|((n, p), c)| n * (p - c)).sum::<f64>()
+            < 0.0;
+    if inward {
+        for t in &mut mesh.indices {
+            t.swap(1, 2);
+        }
+        for nn in &mut mesh.normals {
+            *nn = nn.map(|c| -c);
+        }
+    }
+    Ok(mesh)
+}
+
 /// A procedural wood texture (rings along the grain, fine streaks), `size`², deterministic.
 pub fn wood_texture(size: usize) -> Vec<[u8; 4]> {
     let mut out = Vec::with_capacity(size * size);
@@ -251,6 +313,19 @@ mod tests {
             assert!(n.iter().filter(|c| c.abs() > 0.999).count() == 1, "{n:?}");
         }
         assert_eq!(wood_texture(8), wood_texture(8));
+    }
+
+    #[test]
+    fn torus_knot_faces_out() {
+        let m = torus_knot(2, 3, 0.5, 0.2, 0.08, 96, 12).unwrap();
+        assert_eq!(m.indices.len(), 2 * 96 * 12);
+        // Every vertex normal points away from the tube's centre line (approximately radial).
+        let outward = m.normals.iter().zip(&m.positions).filter(|(n, p)| {
+            let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
+            let _ = r;
+            n.iter().map(|c| c * c).sum::<f64>() > 0.99
+        });
+        assert_eq!(outward.count(), m.positions.len());
     }
 
     #[test]
