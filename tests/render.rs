@@ -230,3 +230,26 @@ fn demo_and_figures_commands() {
     // Figures that need external meshes are skipped with a message, not failed.
     assert!(text.contains("fig10_car.png: skipped"), "{text}");
 }
+
+/// Golden images of the shipped generated scenes at a small size (byte-exact;
+/// PRTREF_BLESS=1 regenerates them).
+#[test]
+fn golden_bookshelf_and_demo() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    for (name, w, h) in [("bookshelf", 64usize, 64usize), ("demo", 128, 72)] {
+        let s = Scene::load(&models.join(format!("{name}.toml"))).unwrap();
+        let (transfer, _) = render::load_or_precompute(&s, &tmp(&format!("golden-{name}"))).unwrap();
+        let fb = Renderer::new(&s, &transfer, w, h).unwrap().render(0).0;
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/golden/render_{name}.png"));
+        if std::env::var_os("PRTREF_BLESS").is_some() {
+            fb.save_png(&path).unwrap();
+            continue;
+        }
+        let want = image::open(&path)
+            .unwrap_or_else(|e| panic!("{}: {e} (PRTREF_BLESS=1 creates it)", path.display()))
+            .to_rgba8();
+        let got = fb.to_image();
+        let bad = got.pixels().zip(want.pixels()).filter(|(p, q)| p != q).count();
+        assert_eq!(bad, 0, "{name}: {bad} pixels differ from {}", path.display());
+    }
+}

@@ -134,8 +134,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 None => format!("\"{n}\": null"),
             })
             .collect();
+        let mem = super::precompute::peak_memory_mib().map_or("null".to_string(), |m| format!("{m:.1}"));
         println!(
-            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, {}, \"fps\": {fps:.2}, \"image\": \"{}\"}}",
+            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, {}, \"fps\": {fps:.2}, \"peak_memory_mib\": {mem}, \"image\": \"{}\"}}",
             a.scene.display(),
             a.frames,
             items.join(", "),
@@ -150,6 +151,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             }
         }
         println!("  {fps:.1} fps (median frame)");
+        if let Some(m) = super::precompute::peak_memory_mib() {
+            println!("  peak memory {m:.0} MiB");
+        }
     }
     Ok(())
 }
