@@ -253,3 +253,30 @@ fn golden_bookshelf_and_demo() {
         assert_eq!(bad, 0, "{name}: {bad} pixels differ from {}", path.display());
     }
 }
+
+#[test]
+fn environment_lights_add_to_the_light_sh() {
+    let d = tmp("env");
+    image::RgbImage::from_pixel(8, 4, image::Rgb([128, 128, 128])).save(d.join("grey.png")).unwrap();
+    let with_env = format!(
+        "{BOX_SCENE}\n[[environment]]\nkind = \"sky\"\na = 0.1\nb = 0.3\n\n[[environment]]\nkind = \"area\"\ndirection = [-1, 0.5, 0]\nsolid_angle = 0.2\nradiance = 2.0\n\n[[environment]]\nkind = \"envmap\"\npath = \"grey.png\"\nscale = 0.5\n"
+    );
+    let file: SceneFile = toml::from_str(&with_env).unwrap();
+    let s = Scene::from_file(file, &d.join("s.toml"), &d).unwrap();
+    assert_eq!(s.environment.len(), 3);
+    let plain = scene(BOX_SCENE);
+    let cache = tmp("env-cache");
+    let mean = |sc: &Scene| {
+        let (t, _) = render::load_or_precompute(sc, &cache).unwrap();
+        let fb = Renderer::new(sc, &t, 48, 32).unwrap().render(0).0;
+        fb.read_color().iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>()
+    };
+    assert!(mean(&s) > mean(&plain) * 1.05, "the environment adds light");
+    // An area light needs exactly one of angle and solid_angle.
+    let bad = format!("{BOX_SCENE}\n[[environment]]\nkind = \"area\"\ndirection = [0, 1, 0]\nradiance = 1.0\n");
+    let file: SceneFile = toml::from_str(&bad).unwrap();
+    assert!(Scene::from_file(file, Path::new("s.toml"), Path::new(".")).unwrap_err().contains("area light"));
+    let missing = format!("{BOX_SCENE}\n[[environment]]\nkind = \"envmap\"\npath = \"nope.hdr\"\n");
+    let file: SceneFile = toml::from_str(&missing).unwrap();
+    assert!(Scene::from_file(file, Path::new("s.toml"), Path::new(".")).unwrap_err().contains("nope.hdr"));
+}

@@ -173,7 +173,7 @@ impl<'a> Renderer<'a> {
             };
             objects.push(DrawObject { vertices, indices, texture });
         }
-        let light = LightSh::new(&scene.light, bands, scene.settings.seed);
+        let light = LightSh::with_environment(&scene.light, &scene.environment, bands, scene.settings.seed);
         Ok(Renderer { scene, plan, objects, light, width, height })
     }
 

@@ -18,13 +18,32 @@ pub struct LightSh {
     pub bands: usize,
     table: Option<ShTable>,
     frame0: Vec<f64>,
+    /// The environment's SH (sky, area lights, environment maps): static, added every frame.
+    environment: Vec<f64>,
 }
 
 impl LightSh {
     pub fn new(spec: &LightSpec, bands: usize, seed: u64) -> LightSh {
-        let table = (spec.projection == LightProjection::MonteCarlo)
-            .then(|| ShTable::new(SampleSet::stratified(crate::sh::PAPER_SAMPLES, seed), bands));
-        let mut l = LightSh { spec: spec.clone(), bands, table, frame0: vec![] };
+        LightSh::with_environment(spec, &[], bands, seed)
+    }
+
+    /// With SH-only lights besides the directional one, projected once: in closed form where
+    /// they have one, else by Monte Carlo over the paper's 10,000 samples (environment maps).
+    pub fn with_environment(spec: &LightSpec, env: &[Light], bands: usize, seed: u64) -> LightSh {
+        let needs_table =
+            spec.projection == LightProjection::MonteCarlo || env.iter().any(|e| e.closed_form(bands).is_none());
+        let table = needs_table.then(|| ShTable::new(SampleSet::stratified(crate::sh::PAPER_SAMPLES, seed), bands));
+        let mut environment = vec![0.0; bands * bands];
+        for e in env {
+            let c = match e.closed_form(bands) {
+                Some(c) => c,
+                None => e
+                    .project_mc(table.as_ref().expect("table for environment maps"))
+                    .unwrap_or_else(|_| vec![0.0; bands * bands]),
+            };
+            environment.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
+        }
+        let mut l = LightSh { spec: spec.clone(), bands, table, frame0: vec![], environment };
         l.frame0 = l.closed_form(0);
         l
     }
@@ -49,8 +68,14 @@ impl LightSh {
         )
     }
 
-    /// The light's SH coefficients in frame k.
+    /// The light's SH coefficients in frame k: the directional light plus the environment.
     pub fn coefficients(&self, frame: usize) -> Vec<f64> {
+        let mut c = self.directional(frame);
+        c.iter_mut().zip(&self.environment).for_each(|(a, b)| *a += b);
+        c
+    }
+
+    fn directional(&self, frame: usize) -> Vec<f64> {
         match self.spec.projection {
             LightProjection::ClosedForm => self.closed_form(frame),
             LightProjection::MonteCarlo => {

@@ -235,6 +235,8 @@ pub struct SceneFile {
     pub light: LightSpec,
     #[serde(default)]
     pub shadow: ShadowSpec,
+    #[serde(default)]
+    pub environment: Vec<view::EnvironmentSpec>,
     #[serde(rename = "object", default)]
     pub objects: Vec<ObjectSpec>,
 }
@@ -265,6 +267,8 @@ pub struct Scene {
     pub camera: Option<CameraSpec>,
     pub light: LightSpec,
     pub shadow: ShadowSpec,
+    /// SH-only lights, as spherical functions (environment maps already loaded).
+    pub environment: Vec<crate::sh::lights::Light>,
 }
 
 fn transform_of(spec: &TransformSpec, mesh: &Mesh, what: &str) -> Result<DMat4, String> {
@@ -416,6 +420,37 @@ impl Scene {
                 ));
             }
         }
+        let mut environment = vec![];
+        for (k, e) in file.environment.iter().enumerate() {
+            let what = format!("{p}: environment {}", k + 1);
+            let unit = |d: [f64; 3]| crate::sh::basis::normalize(d).map_err(|e| format!("{what}: {e}"));
+            environment.push(match e {
+                view::EnvironmentSpec::Sky { a, b, up } => {
+                    crate::sh::lights::Light::Sky { up: unit(*up)?, a: *a, b: *b }
+                }
+                view::EnvironmentSpec::Area { direction, angle, solid_angle, radiance } => {
+                    let half = match (angle, solid_angle) {
+                        (Some(deg), None) if *deg > 0.0 && *deg <= 180.0 => deg.to_radians(),
+                        // Ω = 2π(1 − cos α)
+                        (None, Some(om)) if *om > 0.0 && *om <= 4.0 * std::f64::consts::PI => {
+                            libm::acos(1.0 - om / (2.0 * std::f64::consts::PI))
+                        }
+                        _ => {
+                            return Err(format!(
+                                "{what}: an area light needs one of angle (0, 180] or solid_angle (0, 4π]"
+                            ));
+                        }
+                    };
+                    crate::sh::lights::Light::Cone { axis: unit(*direction)?, half_angle: half, radiance: *radiance }
+                }
+                view::EnvironmentSpec::Envmap { path: ep, scale } => {
+                    let map = crate::sh::lights::EnvMap::load(&base.join(ep)).map_err(|e| format!("{what}: {e}"))?;
+                    let mut map = map;
+                    map.rgb.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= *scale as f32));
+                    crate::sh::lights::Light::Environment(map)
+                }
+            });
+        }
         Ok(Scene {
             path: path.to_path_buf(),
             settings: file.precompute.clone(),
@@ -424,6 +459,7 @@ impl Scene {
             camera: file.camera.clone(),
             light: file.light.clone(),
             shadow: file.shadow.clone(),
+            environment,
         })
     }
 

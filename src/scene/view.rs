@@ -130,3 +130,30 @@ impl Default for MaterialSpec {
         MaterialSpec { diffuse: [0.8, 0.8, 0.8], specular: [0.0, 0.0, 0.0], shininess: 64.0, texture: None }
     }
 }
+
+/// Light besides the directional one, in SH only (diffuse, through the transfer; no specular and
+/// no shadow map): `[[environment]]` entries, each added to the frame's light SH.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum EnvironmentSpec {
+    /// A + B·max(up·s, 0).
+    Sky {
+        a: f64,
+        b: f64,
+        #[serde(default = "default_up")]
+        up: [f64; 3],
+    },
+    /// An area light: uniform radiance in a cone about `direction` of half-angle `angle`
+    /// (degrees) or of solid angle `solid_angle` (steradians): a disc light seen from afar.
+    Area { direction: [f64; 3], angle: Option<f64>, solid_angle: Option<f64>, radiance: f64 },
+    /// A lat-long image (PNG, HDR, EXR), relative to the scene file; `scale` multiplies it.
+    Envmap {
+        path: String,
+        #[serde(default = "one")]
+        scale: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
