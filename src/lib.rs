@@ -2,6 +2,7 @@
 //! per-vertex SH lighting from precomputed radiance transfer, a shadow map and per-pixel Phong
 //! specular. See docs/architecture.md for how the stages fit together.
 
+pub mod compare;
 pub mod figures;
 pub mod io;
 pub mod math;

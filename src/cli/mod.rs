@@ -1,5 +1,6 @@
 //! Argument parsing (clap derive) and dispatch to the pipeline stages.
 
+mod compare;
 mod figures;
 mod precompute;
 mod render;
@@ -19,6 +20,9 @@ pub struct Cli {
 pub enum Command {
     /// Per-vertex PRT transfer for a scene (hemi-cube or ray-cast visibility).
     Precompute(precompute::PrecomputeArgs),
+    /// Compare two images (PSNR, RMSE, bad pixels, coverage, heat map): exit 0 within
+    /// tolerance, 1 over it, 2 on bad input.
+    Compare(compare::CompareArgs),
     /// The default demo: precompute (cached) and render models/demo.toml, frames and figures.
     Demo(figures::DemoArgs),
     /// The paper's figures 6, 10, 11 and 12 as labelled sheets (skipped where a mesh is absent).
@@ -45,6 +49,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Precompute(a) => precompute::run(a),
         Command::Render(a) => render::run(a),
         Command::Demo(a) => figures::demo(a),
+        Command::Compare(a) => compare::run(a),
         Command::Figures(a) => figures::figures(a),
     }
 }

@@ -1,0 +1,78 @@
+//! `prtref compare A B`: exit 0 within tolerance, 1 over it, 2 on bad input.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use prtref::compare;
+
+use super::Failure;
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    pub a: PathBuf,
+    pub b: PathBuf,
+    /// Write the amplified error heat map here (PNG).
+    #[arg(long)]
+    pub diff: Option<PathBuf>,
+    /// A pixel is bad when its largest channel error exceeds this many 8-bit levels.
+    #[arg(long, default_value_t = 1.0)]
+    pub tolerance: f64,
+    /// How many bad pixels are allowed.
+    #[arg(long, default_value_t = 0)]
+    pub max_bad_pixels: usize,
+    /// Background colour R,G,B (0–255) for coverage, when the images have no alpha.
+    #[arg(long, value_name = "R,G,B")]
+    pub background: Option<String>,
+    /// Heat-map gain (error levels × gain / 255 on the ramp).
+    #[arg(long, default_value_t = 16.0)]
+    pub gain: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: CompareArgs) -> Result<(), Failure> {
+    if !(a.tolerance >= 0.0 && a.tolerance.is_finite() && a.gain > 0.0 && a.gain.is_finite()) {
+        return Err(Failure::Usage("--tolerance must be ≥ 0 and --gain > 0".into()));
+    }
+    let background = match &a.background {
+        None => None,
+        Some(s) => {
+            let parts: Vec<Result<u8, _>> = s.split(',').map(|p| p.trim().parse::<u8>()).collect();
+            match parts.as_slice() {
+                [Ok(r), Ok(g), Ok(b)] => Some([*r, *g, *b]),
+                _ => return Err(Failure::Usage(format!("--background '{s}' is not R,G,B in 0..=255"))),
+            }
+        }
+    };
+    let im = compare::load(&a.a, &a.b).map_err(Failure::Usage)?;
+    let r = compare::compare(&im, a.tolerance, background);
+    if let Some(d) = &a.diff {
+        prtref::io::write_png_atomic(&compare::heat_map(&im, a.gain), d).map_err(Failure::Run)?;
+    }
+    let pass = r.over_tolerance <= a.max_bad_pixels;
+    if a.json {
+        println!("{}", r.to_json(a.tolerance, a.max_bad_pixels, pass));
+    } else {
+        println!("{} vs {} ({}×{})", a.a.display(), a.b.display(), r.width, r.height);
+        println!("  PSNR {:.2} dB, RMSE {:.3e}, max error {:.2} levels", r.psnr, r.rmse, r.max_error);
+        println!("  pixels off by > 1 / 2 / 8 levels: {} / {} / {}", r.over_1, r.over_2, r.over_8);
+        if let Some(c) = r.coverage_mismatch {
+            println!("  coverage mismatch: {c} pixels");
+        }
+        println!(
+            "  {} pixels over {} levels (allowed {}): {}",
+            r.over_tolerance,
+            a.tolerance,
+            a.max_bad_pixels,
+            if pass { "PASS" } else { "FAIL" }
+        );
+    }
+    if pass {
+        Ok(())
+    } else {
+        Err(Failure::Run(format!(
+            "{} pixels differ by more than {} levels (allowed {})",
+            r.over_tolerance, a.tolerance, a.max_bad_pixels
+        )))
+    }
+}
