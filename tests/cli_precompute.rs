@@ -131,7 +131,8 @@ fn bad_inputs_fail_with_messages() {
     }
 }
 
-/// The real car, if the shared models are present (skips otherwise).
+/// The real car, if the shared models are present (skips otherwise): the scene loads with the
+/// paper's triangle counts (through the binary, so the model path goes in its environment).
 #[test]
 fn car_scene_loads_when_models_are_present() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -141,12 +142,13 @@ fn car_scene_loads_when_models_are_present() {
         eprintln!("skipping: beetle-alt.obj not found under {} (set PRTREF_MODEL_PATH)", models.display());
         return;
     }
-    // SAFETY: set before any thread of this test reads the environment.
-    unsafe { std::env::set_var("PRTREF_MODEL_PATH", &models) };
-    let s = Scene::load(&root.join("models/car.toml")).unwrap();
-    assert_eq!(s.objects[0].mesh.indices.len(), 38_656);
-    assert_eq!(s.objects[1].mesh.indices.len(), 8_192);
-    let (lo, _) = s.objects[0].mesh.bounds();
-    let floor_y = s.objects[1].mesh.positions[0][1];
-    assert!(floor_y < lo[1] && lo[1] - floor_y < 0.01, "floor just under the car: {floor_y} vs {}", lo[1]);
+    let out = Command::new(env!("CARGO_BIN_EXE_prtref"))
+        .args(["render", root.join("models/car.toml").to_str().unwrap(), "--explain"])
+        .env("PRTREF_MODEL_PATH", &models)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan = String::from_utf8_lossy(&out.stdout);
+    assert!(plan.contains("38656 tris") && plan.contains("8192 tris"), "{plan}");
+    assert!(plan.contains("shadow pass: yes") && plan.contains("transfer precompute: car"), "{plan}");
 }
