@@ -78,17 +78,6 @@ impl raster::VertexShader<0> for FaceVs {
     }
 }
 
-/// The planes (through the eye, normals pointing inside) bounding each face's drawn region.
-fn face_planes(faces: &[Face; 5]) -> [[DVec3; 4]; 5] {
-    let mut out = [[DVec3::ZERO; 4]; 5];
-    for (k, fc) in faces.iter().enumerate() {
-        // ndc_x ≥ −1, ndc_x ≤ 1, ndc_y ≤ 1, and ndc_y ≥ −1 (front) or ≥ 0 (sides: up = n).
-        let bottom = if k == 0 { fc.u + fc.f } else { fc.u };
-        out[k] = [fc.s + fc.f, fc.f - fc.s, fc.f - fc.u, bottom];
-    }
-    out
-}
-
 /// Whether a triangle (corners in tangent-frame coordinates) can cover a pixel centre of face k:
 /// its projected bounding box, widened by a margin far larger than the rasterizer's snapping
 /// (1/512 pixel) and f32 rounding, must contain one. Most far triangles are smaller than a
@@ -161,12 +150,12 @@ impl Hemicube {
         vis: &mut [bool],
     ) {
         let fcs = faces(n);
-        self.gather(bvh, eye, n, &fcs, cull, eps * NEAR_OVER_EPS);
+        self.gather(bvh, eye, n, cull, eps * NEAR_OVER_EPS);
         self.render(bvh, eye, eps, far, &fcs);
         self.lookup(n, samples, vis);
     }
 
-    fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, fcs: &[Face; 5], cull: bool, near: f64) {
+    fn gather(&mut self, bvh: &Bvh, eye: DVec3, n: DVec3, cull: bool, near: f64) {
         for l in &mut self.lists {
             l.clear();
         }
@@ -180,7 +169,6 @@ impl Hemicube {
             return;
         }
         let (t, b) = tangent_frame(n);
-        let planes = face_planes(fcs);
         self.stack.clear();
         self.stack.push((0, 0b11111));
         while let Some((ni, mask)) = self.stack.pop() {
@@ -195,15 +183,10 @@ impl Hemicube {
             if outside(n) {
                 continue;
             }
-            let mut m = mask;
-            for k in 0..5 {
-                if m & (1 << k) != 0 && planes[k].iter().any(|&pl| outside(pl)) {
-                    m &= !(1 << k);
-                }
-            }
-            if m == 0 {
-                continue;
-            }
+            // The five frusta together are the hemisphere above the tangent plane, so per-face
+            // tests at inner nodes prune nothing the tangent test has not; the triangles are
+            // tested per face instead.
+            let m = mask;
             if node.count == 0 {
                 self.stack.push((node.first + 1, m));
                 self.stack.push((node.first, m));
@@ -229,7 +212,7 @@ impl Hemicube {
                 if out(|l| l[2]) {
                     continue;
                 }
-                // The faces' planes in these coordinates (see face_planes): front (c ≥ |a|,
+                // The faces' bounding planes in these coordinates: front (c ≥ |a|,
                 // c ≥ |b|) and the sides +t, −t, +b, −b (forward ≥ |right|, forward ≥ n, n ≥ 0).
                 let keep = [
                     !(out(|l| l[2] + l[0]) || out(|l| l[2] - l[0]) || out(|l| l[2] - l[1]) || out(|l| l[2] + l[1])),
