@@ -11,11 +11,12 @@
 //! to the face with the largest component of s in (t, b, n) and to the pixel its projection
 //! falls in; V(s) = 1 where that pixel's stencil is 0.
 //!
-//! Sending less: a BVH walk rejects nodes and triangles that lie wholly below the tangent plane
-//! or wholly outside a face's frustum, each by a strict margin (1e-6 of the distance) that is far
-//! inside the half pixel between any pixel centre and a frustum boundary. A rejected triangle
-//! therefore could not have covered any pixel centre, and the stencil is identical to sending
-//! every triangle to every face (tested).
+//! Sending less: a BVH walk rejects nodes wholly below the tangent plane, and triangles wholly
+//! below it or wholly outside a face's frustum, each by a strict margin (1e-6 of the distance)
+//! that is far inside the half pixel between any pixel centre and a frustum boundary, and
+//! triangles whose widened projected box holds no pixel centre. A rejected triangle therefore
+//! could not have covered any pixel centre, and the stencil is identical to sending every
+//! triangle to every face (tested).
 
 use glam::{DMat4, DVec3};
 
