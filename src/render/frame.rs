@@ -69,6 +69,8 @@ pub struct Renderer<'a> {
     pub light: LightSh,
     pub width: usize,
     pub height: usize,
+    /// What the shadow frustum is fitted to: the casters' and receivers' bounds.
+    pub shadow_bounds: (DVec3, DVec3),
 }
 
 /// The camera's view and projection: the scene's [camera], or one looking at the scene's
@@ -174,7 +176,11 @@ impl<'a> Renderer<'a> {
             objects.push(DrawObject { vertices, indices, texture });
         }
         let light = LightSh::with_environment(&scene.light, &scene.environment, bands, scene.settings.seed);
-        Ok(Renderer { scene, plan, objects, light, width, height })
+        let fit: Vec<usize> = (0..scene.objects.len())
+            .filter(|&i| scene.objects[i].casts_shadow || scene.objects[i].receives_shadow)
+            .collect();
+        let shadow_bounds = shadow::fit_bounds(scene, &fit);
+        Ok(Renderer { scene, plan, objects, light, width, height, shadow_bounds })
     }
 
     pub fn render(&self, frame: usize) -> (Framebuffer, FrameTimes) {
@@ -201,10 +207,13 @@ impl<'a> Renderer<'a> {
         // 5. The shadow map, only when planned.
         let t1 = Instant::now();
         let shadow = (self.plan.shadow_pass && mode == Mode::Hybrid).then(|| {
-            let fit: Vec<usize> = (0..scene.objects.len())
-                .filter(|&i| scene.objects[i].casts_shadow || scene.objects[i].receives_shadow)
+            let casters: Vec<(&[HybridVertex], &[u32])> = self
+                .plan
+                .casters
+                .iter()
+                .map(|&i| (&self.objects[i].vertices[..], &self.objects[i].indices[..]))
                 .collect();
-            shadow::render(scene, &self.plan.casters, &fit, dir, &scene.shadow)
+            shadow::render(&casters, self.shadow_bounds, dir, &scene.shadow)
         });
         let shadow_ms = shadow.as_ref().map(|_| t1.elapsed().as_secs_f64() * 1e3);
         // 8–12. The main pass.

@@ -7,6 +7,7 @@
 
 use glam::{DMat4, DVec3};
 
+use super::hybrid::HybridVertex;
 use crate::raster::texture::Texture;
 use crate::raster::{
     self, Attachments, CompareFunc, Exec, Framebuffer, NoColor, PolygonOffset, RasterState, Topology, VsOut,
@@ -21,26 +22,33 @@ pub struct ShadowMap {
     pub bias: DMat4,
 }
 
-pub struct WorldVs {
+/// Depth-only: the main pass's vertices, transformed by the light's view-projection.
+pub struct LightVs {
     pub mvp: DMat4,
 }
 
-impl raster::VertexShader<0> for WorldVs {
-    type Vertex = DVec3;
-    fn shade(&self, p: &DVec3) -> VsOut<0> {
-        let c = self.mvp * p.extend(1.0);
+impl raster::VertexShader<0> for LightVs {
+    type Vertex = HybridVertex;
+    fn shade(&self, v: &HybridVertex) -> VsOut<0> {
+        let c = self.mvp * v.position.extend(1.0);
         VsOut { position: [c.x as f32, c.y as f32, c.z as f32, c.w as f32], varyings: [] }
     }
 }
 
-/// The light's view-projection for `dir` (towards the light), fitted to `objects`.
-pub fn light_matrix(scene: &Scene, objects: &[usize], dir: DVec3) -> DMat4 {
+/// The bounds the shadow frustum is fitted to: `objects`' bounding boxes together.
+pub fn fit_bounds(scene: &Scene, objects: &[usize]) -> (DVec3, DVec3) {
     let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     for &i in objects {
         let (a, b) = scene.objects[i].mesh.bounds();
         lo = lo.min(DVec3::from(a));
         hi = hi.max(DVec3::from(b));
     }
+    (lo, hi)
+}
+
+/// The light's view-projection for `dir` (towards the light), fitted to the bounds.
+pub fn light_matrix(bounds: (DVec3, DVec3), dir: DVec3) -> DMat4 {
+    let (lo, hi) = bounds;
     let c = (lo + hi) * 0.5;
     let r = ((hi - lo).length() * 0.5).max(1e-9);
     let up = if dir.cross(DVec3::Y).length() > 1e-3 { DVec3::Y } else { DVec3::Z };
@@ -48,18 +56,21 @@ pub fn light_matrix(scene: &Scene, objects: &[usize], dir: DVec3) -> DMat4 {
     crate::math::ortho(-r, r, -r, r, r * 0.5, r * 3.5) * view
 }
 
-pub fn render(scene: &Scene, casters: &[usize], fit: &[usize], dir: DVec3, spec: &ShadowSpec) -> ShadowMap {
-    let light_vp = light_matrix(scene, fit, dir);
+/// The shadow pass: `casters` are the casting objects' vertices and indices.
+pub fn render(
+    casters: &[(&[HybridVertex], &[u32])],
+    bounds: (DVec3, DVec3),
+    dir: DVec3,
+    spec: &ShadowSpec,
+) -> ShadowMap {
+    let light_vp = light_matrix(bounds, dir);
     let n = spec.size;
     let mut fb = Framebuffer::new(n, n, Attachments::DEPTH).expect("shadow size validated by the scene");
     let mut st = RasterState::new(n, n).with_depth(CompareFunc::Less, true);
     st.polygon_offset = Some(PolygonOffset { factor: spec.offset_factor, units: spec.offset_units });
-    let vs = WorldVs { mvp: light_vp };
-    for &i in casters {
-        let m = &scene.objects[i].mesh;
-        let verts: Vec<DVec3> = m.positions.iter().map(|p| DVec3::from(*p)).collect();
-        let idx: Vec<u32> = m.indices.iter().flatten().copied().collect();
-        raster::draw(&mut fb, &st, &vs, &NoColor, &verts, &idx, Topology::Triangles, Exec::Parallel)
+    let vs = LightVs { mvp: light_vp };
+    for (verts, idx) in casters {
+        raster::draw(&mut fb, &st, &vs, &NoColor, verts, idx, Topology::Triangles, Exec::Parallel)
             .expect("mesh indices are validated");
     }
     let texture = Texture::r32f(n, n, &fb.read_depth(), false).expect("square texture of a valid size");
