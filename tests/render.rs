@@ -280,3 +280,53 @@ fn environment_lights_add_to_the_light_sh() {
     let file: SceneFile = toml::from_str(&missing).unwrap();
     assert!(Scene::from_file(file, Path::new("s.toml"), Path::new(".")).unwrap_err().contains("nope.hdr"));
 }
+
+/// An exported bundle re-renders, from its files alone, to the bytes of its reference images;
+/// bundle.json's hashes match the files.
+#[test]
+fn exported_bundle_re_renders_to_the_same_bytes() {
+    use sha2::Digest;
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let d = tmp("bundle");
+    let out = d.join("b");
+    let bin = env!("CARGO_BIN_EXE_prtref");
+    let o = Command::new(bin)
+        .args([
+            "export",
+            models.join("demo.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--frames",
+            "2",
+            "--size",
+            "96x54",
+            "--cache",
+            d.join("c").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let frames = render::bundle::render_bundle(&out).unwrap();
+    assert_eq!(frames.len(), 2);
+    for (k, fb) in frames.iter().enumerate() {
+        let want = image::open(out.join(format!("frames/frame_{k:03}.png"))).unwrap().to_rgba8();
+        assert!(fb.to_image() == want, "frame {k} differs from its reference image");
+    }
+    let bundle: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bundle.json")).unwrap()).unwrap();
+    let files = bundle["files"].as_object().unwrap();
+    assert!(
+        files.contains_key("frames.json")
+            && files.contains_key("objects/knot.ply")
+            && files.contains_key("objects/shelf.texture.png")
+    );
+    for (f, h) in files {
+        let got: String =
+            sha2::Sha256::digest(std::fs::read(out.join(f)).unwrap()).iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(&got, h.as_str().unwrap(), "{f}");
+    }
+    let fj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("frames.json")).unwrap()).unwrap();
+    assert_eq!(fj[0]["view"].as_array().unwrap().len(), 16);
+    assert!(fj[0]["shadow"]["light_projection"].is_array());
+}

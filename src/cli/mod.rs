@@ -20,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Per-vertex PRT transfer for a scene (hemi-cube or ray-cast visibility).
     Precompute(precompute::PrecomputeArgs),
+    /// Write a reference bundle (arrays, matrices, textures, our images) for other renderers.
+    Export(render::ExportArgs),
     /// Compare two images (PSNR, RMSE, bad pixels, coverage, heat map): exit 0 within
     /// tolerance, 1 over it, 2 on bad input.
     Compare(compare::CompareArgs),
@@ -50,6 +52,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Render(a) => render::run(a),
         Command::Demo(a) => figures::demo(a),
         Command::Compare(a) => compare::run(a),
+        Command::Export(a) => render::export(a),
         Command::Figures(a) => figures::figures(a),
     }
 }

@@ -157,3 +157,38 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    pub scene: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frames of the moving light to export.
+    #[arg(long, default_value_t = 1)]
+    pub frames: usize,
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<String>,
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+pub fn export(a: ExportArgs) -> Result<(), Failure> {
+    if a.frames == 0 || a.frames > 10_000 {
+        return Err(Failure::Usage(format!("--frames must be in 1..=10000, got {}", a.frames)));
+    }
+    let pool = super::thread_pool(a.threads)?;
+    let scene = Scene::load(&a.scene).map_err(Failure::Run)?;
+    let (w, h) = match &a.size {
+        Some(s) => parse_size(s)?,
+        None => (scene.image.width, scene.image.height),
+    };
+    let cache = a.cache.clone().unwrap_or_else(|| super::precompute::default_out(&a.scene));
+    let (transfer, note) = pool.install(|| render::load_or_precompute(&scene, &cache)).map_err(Failure::Run)?;
+    eprintln!("{note}");
+    let renderer = Renderer::new(&scene, &transfer, w, h).map_err(Failure::Run)?;
+    let files = pool.install(|| render::bundle::export(&renderer, a.frames, &a.out)).map_err(Failure::Run)?;
+    println!("wrote {} files into {} (bundle.json lists them with their SHA-256)", files.len(), a.out.display());
+    Ok(())
+}

@@ -14,6 +14,113 @@ use crate::raster::texture::{Filter, Sampler, Texture};
 use crate::raster::{self, Attachments, CompareFunc, Exec, Framebuffer, RasterState, Topology};
 use crate::scene::{Scene, TextureSource};
 
+/// The shadow pass of one frame, as an exported bundle stores it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ShadowInputs {
+    /// Column-major 4×4 matrices (GL conventions).
+    pub light_view: [f64; 16],
+    pub light_projection: [f64; 16],
+    /// Clip → texture coordinates (GL's bias matrix).
+    pub bias: [f64; 16],
+    pub size: usize,
+    pub offset_factor: f32,
+    pub offset_units: f32,
+    pub pcf: bool,
+}
+
+/// Everything a hybrid frame needs besides the objects' arrays (PAPER.md Fig. 8/9's uniforms).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FrameInputs {
+    pub width: usize,
+    pub height: usize,
+    pub background: [f32; 3],
+    pub model: [f64; 16],
+    pub view: [f64; 16],
+    pub projection: [f64; 16],
+    /// Column-major 3×3: the view's rotation (world-space normals).
+    pub normal_matrix: [f64; 9],
+    /// Towards the light, world space and eye space (lightPosition0.xyz).
+    pub light_direction_world: [f64; 3],
+    pub light_direction_eye: [f32; 3],
+    /// The light's 16 SH coefficients × its colour, per channel (r, g, b).
+    pub light_sh: [[f32; 16]; 3],
+    pub light_color: [f32; 3],
+    pub light_specular: [f32; 3],
+    pub shadow: Option<ShadowInputs>,
+}
+
+/// An object's draw flags and material, as an exported bundle stores them.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObjectInputs {
+    pub name: String,
+    pub sh: bool,
+    pub shadow_lookup: bool,
+    pub specular: bool,
+    pub casts_shadow: bool,
+    pub texture: bool,
+    pub diffuse: [f32; 3],
+    pub specular_color: [f32; 3],
+    pub shininess: f32,
+}
+
+/// Draws one hybrid frame from its inputs: the shadow pass when `inputs.shadow` is set (casters
+/// are the objects with `casts_shadow`), then the main pass with the paper's shaders. Returns the
+/// frame and the (shadow, main) times in ms. Both the renderer and a re-loaded bundle call this.
+pub fn draw_hybrid(inputs: &FrameInputs, objects: &[(ObjectInputs, &DrawObject)]) -> (Framebuffer, Option<f64>, f64) {
+    let t1 = Instant::now();
+    let shadow = inputs.shadow.as_ref().map(|s| {
+        let casters: Vec<(&[HybridVertex], &[u32])> =
+            objects.iter().filter(|(o, _)| o.casts_shadow).map(|(_, d)| (&d.vertices[..], &d.indices[..])).collect();
+        let vp = DMat4::from_cols_array(&s.light_projection) * DMat4::from_cols_array(&s.light_view);
+        let spec = crate::scene::ShadowSpec {
+            size: s.size,
+            offset_factor: s.offset_factor,
+            offset_units: s.offset_units,
+            pcf: s.pcf,
+        };
+        (shadow::render(&casters, vp, &spec), s.pcf)
+    });
+    let shadow_ms = shadow.as_ref().map(|_| t1.elapsed().as_secs_f64() * 1e3);
+    let t2 = Instant::now();
+    let (w, h) = (inputs.width, inputs.height);
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated");
+    let bg = inputs.background;
+    fb.clear_color([bg[0], bg[1], bg[2], 1.0]);
+    let view = DMat4::from_cols_array(&inputs.view) * DMat4::from_cols_array(&inputs.model);
+    let proj = DMat4::from_cols_array(&inputs.projection);
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+    for (o, obj) in objects {
+        let shadow_matrix = shadow.as_ref().map_or(DMat4::IDENTITY, |(s, _)| s.bias * s.light_vp);
+        let vs = HybridVs {
+            view,
+            proj,
+            shadow_matrix,
+            light_sh: inputs.light_sh,
+            diffuse: o.diffuse,
+            sh: o.sh,
+            light_dir: DVec3::from(inputs.light_direction_world),
+            light_color: inputs.light_color,
+        };
+        let fs = HybridFs {
+            texture: obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT)),
+            shadow_map: if o.shadow_lookup {
+                shadow
+                    .as_ref()
+                    .map(|(s, pcf)| (&s.texture, Sampler::shadow(if *pcf { Filter::Linear } else { Filter::Nearest })))
+            } else {
+                None
+            },
+            calc_specular: o.specular,
+            material_specular: o.specular_color,
+            light_specular: inputs.light_specular,
+            light_eye: inputs.light_direction_eye,
+        };
+        raster::draw(&mut fb, &st, &vs, &fs, &obj.vertices, &obj.indices, Topology::Triangles, Exec::Parallel)
+            .expect("indices validated");
+    }
+    (fb, shadow_ms, t2.elapsed().as_secs_f64() * 1e3)
+}
+
 /// The renderer's copy of an object: vertices with their transfer, and its texture.
 pub struct DrawObject {
     pub vertices: Vec<HybridVertex>,
@@ -183,6 +290,74 @@ impl<'a> Renderer<'a> {
         Ok(Renderer { scene, plan, objects, light, width, height, shadow_bounds })
     }
 
+    /// The inputs of hybrid frame k (with its shadow pass when planned and `shadow`).
+    pub fn frame_inputs(&self, frame: usize, shadow: bool) -> FrameInputs {
+        let scene = self.scene;
+        let dir = self.light.direction(frame);
+        let coeffs = self.light.coefficients(frame);
+        let color = scene.light.color;
+        let mut light_sh = [[0f32; 16]; 3];
+        for c in 0..3 {
+            for (i, v) in coeffs.iter().enumerate() {
+                light_sh[c][i] = (*v * color[c] as f64) as f32;
+            }
+        }
+        let (view, proj) = camera(scene, self.width as f64 / self.height as f64);
+        let nm = DMat3::from_mat4(view);
+        let light_eye = (nm * dir).normalize();
+        let shadow = (shadow && self.plan.shadow_pass).then(|| {
+            let (lv, lp) = shadow::light_matrices(self.shadow_bounds, dir);
+            let bias = DMat4::from_translation(DVec3::splat(0.5)) * DMat4::from_scale(DVec3::splat(0.5));
+            let s = &scene.shadow;
+            ShadowInputs {
+                light_view: lv.to_cols_array(),
+                light_projection: lp.to_cols_array(),
+                bias: bias.to_cols_array(),
+                size: s.size,
+                offset_factor: s.offset_factor,
+                offset_units: s.offset_units,
+                pcf: s.pcf,
+            }
+        });
+        FrameInputs {
+            width: self.width,
+            height: self.height,
+            background: scene.image.background,
+            model: DMat4::IDENTITY.to_cols_array(),
+            view: view.to_cols_array(),
+            projection: proj.to_cols_array(),
+            normal_matrix: nm.to_cols_array(),
+            light_direction_world: dir.to_array(),
+            light_direction_eye: [light_eye.x as f32, light_eye.y as f32, light_eye.z as f32],
+            light_sh,
+            light_color: color,
+            light_specular: scene.light.specular,
+            shadow,
+        }
+    }
+
+    /// Each object's flags and material (`specular` false turns specular off everywhere).
+    pub fn object_inputs(&self, specular: bool) -> Vec<ObjectInputs> {
+        self.plan
+            .objects
+            .iter()
+            .map(|p| {
+                let o = &self.scene.objects[p.index];
+                ObjectInputs {
+                    name: o.name.clone(),
+                    sh: p.sh,
+                    shadow_lookup: p.shadow_lookup,
+                    specular: p.specular && specular,
+                    casts_shadow: o.casts_shadow && self.plan.casters.contains(&p.index),
+                    texture: p.texture,
+                    diffuse: o.material.diffuse,
+                    specular_color: o.material.specular,
+                    shininess: o.material.shininess,
+                }
+            })
+            .collect()
+    }
+
     pub fn render(&self, frame: usize) -> (Framebuffer, FrameTimes) {
         self.render_mode(frame, Mode::Hybrid)
     }
@@ -193,30 +368,20 @@ impl<'a> Renderer<'a> {
         let t0 = Instant::now();
         let scene = self.scene;
         let (w, h) = (self.width, self.height);
-        // 4. The light's SH for this frame.
-        let dir = self.light.direction(frame);
-        let coeffs = self.light.coefficients(frame);
-        let color = scene.light.color;
-        let mut light_sh = [[0f32; 16]; 3];
-        for c in 0..3 {
-            for (i, v) in coeffs.iter().enumerate() {
-                light_sh[c][i] = (*v * color[c] as f64) as f32;
-            }
+        if !matches!(mode, Mode::FixedFunction | Mode::FixedFunctionPhong | Mode::Wireframe) {
+            // 4. The light's SH (and every other input) for this frame; 5–12 in draw_hybrid.
+            let inputs = self.frame_inputs(frame, mode == Mode::Hybrid);
+            let light_ms = t0.elapsed().as_secs_f64() * 1e3;
+            let objs = self.object_inputs(mode != Mode::ShlOnly);
+            let pairs: Vec<(ObjectInputs, &DrawObject)> = objs.into_iter().zip(&self.objects).collect();
+            let (fb, shadow_ms, main_ms) = draw_hybrid(&inputs, &pairs);
+            return (fb, FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 });
         }
+        let dir = self.light.direction(frame);
+        let color = scene.light.color;
         let light_ms = t0.elapsed().as_secs_f64() * 1e3;
-        // 5. The shadow map, only when planned.
-        let t1 = Instant::now();
-        let shadow = (self.plan.shadow_pass && mode == Mode::Hybrid).then(|| {
-            let casters: Vec<(&[HybridVertex], &[u32])> = self
-                .plan
-                .casters
-                .iter()
-                .map(|&i| (&self.objects[i].vertices[..], &self.objects[i].indices[..]))
-                .collect();
-            shadow::render(&casters, self.shadow_bounds, dir, &scene.shadow)
-        });
-        let shadow_ms = shadow.as_ref().map(|_| t1.elapsed().as_secs_f64() * 1e3);
-        // 8–12. The main pass.
+        let shadow_ms = None;
+        // The comparison looks (fixed function, wireframe).
         let t2 = Instant::now();
         let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated by the scene");
         let bg = scene.image.background;
@@ -229,7 +394,6 @@ impl<'a> Renderer<'a> {
             st.depth_func = CompareFunc::LessEqual;
         }
         let l_eye = [light_eye.x as f32, light_eye.y as f32, light_eye.z as f32];
-        let shadow_sampler = Sampler::shadow(if scene.shadow.pcf { Filter::Linear } else { Filter::Nearest });
         for (p, obj) in self.plan.objects.iter().zip(&self.objects) {
             let o = &scene.objects[p.index];
             let fixed_light = FixedLight { l_eye, diffuse: color, specular: scene.light.specular };
@@ -238,50 +402,17 @@ impl<'a> Renderer<'a> {
                 specular: o.material.specular,
                 shininess: o.material.shininess,
             };
-            if matches!(mode, Mode::FixedFunction | Mode::FixedFunctionPhong | Mode::Wireframe) {
-                let per_vertex = mode != Mode::FixedFunctionPhong;
-                let vs = FixedVs { view, proj, light: fixed_light, material: fixed_mat, per_vertex };
-                let (v, i) = (&obj.vertices, &obj.indices);
-                let r = if mode == Mode::Wireframe {
-                    raster::draw(
-                        &mut fb,
-                        &st,
-                        &vs,
-                        &FlatFs([0.85, 0.85, 0.8]),
-                        v,
-                        i,
-                        Topology::Triangles,
-                        Exec::Parallel,
-                    )
-                } else {
-                    let texture = obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT));
-                    let fs = FixedFs { light: fixed_light, material: fixed_mat, per_vertex, texture };
-                    raster::draw(&mut fb, &st, &vs, &fs, v, i, Topology::Triangles, Exec::Parallel)
-                };
-                r.expect("mesh indices are validated");
-                continue;
-            }
-            let shadow_matrix = shadow.as_ref().map_or(DMat4::IDENTITY, |s| s.bias * s.light_vp);
-            let vs = HybridVs {
-                view,
-                proj,
-                shadow_matrix,
-                light_sh,
-                diffuse: o.material.diffuse,
-                sh: p.sh,
-                light_dir: dir,
-                light_color: color,
+            let per_vertex = mode != Mode::FixedFunctionPhong;
+            let vs = FixedVs { view, proj, light: fixed_light, material: fixed_mat, per_vertex };
+            let (v, i) = (&obj.vertices, &obj.indices);
+            let r = if mode == Mode::Wireframe {
+                raster::draw(&mut fb, &st, &vs, &FlatFs([0.85, 0.85, 0.8]), v, i, Topology::Triangles, Exec::Parallel)
+            } else {
+                let texture = obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT));
+                let fs = FixedFs { light: fixed_light, material: fixed_mat, per_vertex, texture };
+                raster::draw(&mut fb, &st, &vs, &fs, v, i, Topology::Triangles, Exec::Parallel)
             };
-            let fs = HybridFs {
-                texture: obj.texture.as_ref().map(|t| (t, Sampler::LINEAR_REPEAT)),
-                shadow_map: if p.shadow_lookup { shadow.as_ref().map(|s| (&s.texture, shadow_sampler)) } else { None },
-                calc_specular: p.specular && mode != Mode::ShlOnly,
-                material_specular: o.material.specular,
-                light_specular: scene.light.specular,
-                light_eye: l_eye,
-            };
-            raster::draw(&mut fb, &st, &vs, &fs, &obj.vertices, &obj.indices, Topology::Triangles, Exec::Parallel)
-                .expect("mesh indices are validated");
+            r.expect("mesh indices are validated");
         }
         let main_ms = t2.elapsed().as_secs_f64() * 1e3;
         (fb, FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 })

@@ -2,6 +2,7 @@
 //! shadow-map pass → main pass with the paper's Fig. 8/9 shaders, all on the reference
 //! rasterizer. The transfer comes from the precompute (loaded from its cache or computed).
 
+pub mod bundle;
 pub mod fixed_function;
 pub mod frame;
 pub mod hybrid;

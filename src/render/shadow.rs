@@ -46,24 +46,19 @@ pub fn fit_bounds(scene: &Scene, objects: &[usize]) -> (DVec3, DVec3) {
     (lo, hi)
 }
 
-/// The light's view-projection for `dir` (towards the light), fitted to the bounds.
-pub fn light_matrix(bounds: (DVec3, DVec3), dir: DVec3) -> DMat4 {
+/// The light's view and projection for `dir` (towards the light), fitted to the bounds.
+pub fn light_matrices(bounds: (DVec3, DVec3), dir: DVec3) -> (DMat4, DMat4) {
     let (lo, hi) = bounds;
     let c = (lo + hi) * 0.5;
     let r = ((hi - lo).length() * 0.5).max(1e-9);
     let up = if dir.cross(DVec3::Y).length() > 1e-3 { DVec3::Y } else { DVec3::Z };
     let view = crate::math::look_at(c + dir * 2.0 * r, c, up);
-    crate::math::ortho(-r, r, -r, r, r * 0.5, r * 3.5) * view
+    (view, crate::math::ortho(-r, r, -r, r, r * 0.5, r * 3.5))
 }
 
-/// The shadow pass: `casters` are the casting objects' vertices and indices.
-pub fn render(
-    casters: &[(&[HybridVertex], &[u32])],
-    bounds: (DVec3, DVec3),
-    dir: DVec3,
-    spec: &ShadowSpec,
-) -> ShadowMap {
-    let light_vp = light_matrix(bounds, dir);
+/// The shadow pass: `casters` are the casting objects' vertices and indices; `light_vp` the
+/// light's projection · view.
+pub fn render(casters: &[(&[HybridVertex], &[u32])], light_vp: DMat4, spec: &ShadowSpec) -> ShadowMap {
     let n = spec.size;
     let mut fb = Framebuffer::new(n, n, Attachments::DEPTH).expect("shadow size validated by the scene");
     let mut st = RasterState::new(n, n).with_depth(CompareFunc::Less, true);
