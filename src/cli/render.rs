@@ -100,18 +100,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out/render").join(format!("{stem}.png")));
     fb.save_png(&out).map_err(Failure::Run)?;
     if let Some(fp) = &a.float {
-        let px = fb.read_color();
-        let mut img = image::Rgba32FImage::new(w as u32, h as u32);
-        for y in 0..h {
-            for x in 0..w {
-                img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba(px[y * w + x]));
-            }
-        }
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        image::DynamicImage::ImageRgba32F(img)
-            .write_to(&mut bytes, image::ImageFormat::OpenExr)
-            .map_err(|e| Failure::Run(format!("{}: cannot encode EXR: {e}", fp.display())))?;
-        prtref::io::write_atomic(fp, bytes.get_ref()).map_err(Failure::Run)?;
+        fb.save_exr(fp).map_err(Failure::Run)?;
     }
     let col = |f: fn(&render::frame::FrameTimes) -> Option<f64>| -> Option<(f64, f64, f64)> {
         let v: Vec<f64> = times.iter().filter_map(f).collect();

@@ -157,6 +157,23 @@ impl Framebuffer {
         crate::io::write_png_atomic(&self.to_image(), path)
     }
 
+    /// Writes the colour buffer as a linear float OpenEXR image (top row first), atomically.
+    pub fn save_exr(&self, path: &Path) -> Result<(), String> {
+        let (w, h) = (self.width, self.height);
+        let px = self.read_color();
+        let mut img = image::Rgba32FImage::new(w as u32, h as u32);
+        for y in 0..h {
+            for x in 0..w {
+                img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba(px[y * w + x]));
+            }
+        }
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgba32F(img)
+            .write_to(&mut bytes, image::ImageFormat::OpenExr)
+            .map_err(|e| format!("{}: cannot encode EXR: {e}", path.display()))?;
+        crate::io::write_atomic(path, bytes.get_ref())
+    }
+
     /// Disjoint per-tile views for the rasterizer.
     pub(crate) fn tiles_mut(&mut self) -> Vec<TileMut<'_>> {
         let ntiles = self.tiles_x * self.tiles_y;

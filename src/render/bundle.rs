@@ -56,22 +56,6 @@ fn ply(d: &DrawObject) -> Vec<u8> {
     b
 }
 
-fn save_exr(fb: &Framebuffer, path: &Path) -> Result<(), String> {
-    let (w, h) = (fb.width, fb.height);
-    let px = fb.read_color();
-    let mut img = image::Rgba32FImage::new(w as u32, h as u32);
-    for y in 0..h {
-        for x in 0..w {
-            img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba(px[y * w + x]));
-        }
-    }
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    image::DynamicImage::ImageRgba32F(img)
-        .write_to(&mut bytes, image::ImageFormat::OpenExr)
-        .map_err(|e| format!("{}: cannot encode EXR: {e}", path.display()))?;
-    crate::io::write_atomic(path, bytes.get_ref())
-}
-
 /// Writes the bundle of `frames` hybrid frames of `r` into `dir`.
 pub fn export(r: &Renderer, frames: usize, dir: &Path) -> Result<Vec<String>, String> {
     let mut files: Vec<String> = vec![];
@@ -115,7 +99,7 @@ pub fn export(r: &Renderer, frames: usize, dir: &Path) -> Result<Vec<String>, St
         let (fb, _, _) = draw_hybrid(&inputs, &pairs);
         let png = format!("frames/frame_{f:03}.png");
         fb.save_png(&dir.join(&png))?;
-        save_exr(&fb, &dir.join(format!("frames/frame_{f:03}.exr")))?;
+        fb.save_exr(&dir.join(format!("frames/frame_{f:03}.exr")))?;
         files.push(png);
         files.push(format!("frames/frame_{f:03}.exr"));
         all.push(inputs);

@@ -164,12 +164,12 @@ impl Mesh {
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let normals = if all_normals && !tris.is_empty() { Some(corner_normals) } else { None };
         let uvs = if all_uvs && !tris.is_empty() { Some(corner_uvs) } else { None };
-        Mesh::build(&name, &path.display().to_string(), positions, tris, normals, uvs)
+        Mesh::build_with(&name, &path.display().to_string(), positions, tris, normals, uvs, true)
     }
 
     /// A mesh from raw positions and triangles (procedural geometry, tests).
     pub fn from_triangles(name: &str, positions: Vec<[f64; 3]>, tris: Vec<[u32; 3]>) -> Result<Mesh, MeshError> {
-        Mesh::build(name, name, positions, tris, None, None)
+        Mesh::build_with(name, name, positions, tris, None, None, true)
     }
 
     /// The same with texture coordinates per face corner (3 per triangle).
@@ -182,7 +182,7 @@ impl Mesh {
         if corner_uvs.len() != 3 * tris.len() {
             return Err(err(format!("{name}: {} corner uvs for {} triangles", corner_uvs.len(), tris.len())));
         }
-        Mesh::build(name, name, positions, tris, None, Some(corner_uvs))
+        Mesh::build_with(name, name, positions, tris, None, Some(corner_uvs), true)
     }
 
     /// With per-face corners kept apart (no welding): for hard-edged procedural solids whose faces
@@ -196,18 +196,8 @@ impl Mesh {
         Mesh::build_with(name, name, positions, tris, None, Some(corner_uvs), false)
     }
 
-    /// Welds, drops degenerate faces and unused vertices, and computes normals.
-    fn build(
-        name: &str,
-        source: &str,
-        positions: Vec<[f64; 3]>,
-        tris: Vec<[u32; 3]>,
-        corner_normals: Option<Vec<[f64; 3]>>,
-        corner_uvs: Option<Vec<[f32; 2]>>,
-    ) -> Result<Mesh, MeshError> {
-        Mesh::build_with(name, source, positions, tris, corner_normals, corner_uvs, true)
-    }
-
+    /// Welds (when `weld_positions`), drops degenerate faces and unused vertices, and computes
+    /// normals.
     fn build_with(
         name: &str,
         source: &str,
