@@ -92,13 +92,7 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
     fs: &FS,
     flat_mask: u64,
 ) {
-    let x0 = line.bbox[0].max(r.x0);
-    let x1 = line.bbox[2].min(r.x1);
-    let y0 = line.bbox[1].max(r.y0);
-    let y1 = line.bbox[3].min(r.y1);
-    if x0 >= x1 || y0 >= y1 {
-        return;
-    }
+    let Some((x0, y0, x1, y1)) = r.clip(line.bbox) else { return };
     let (m_lo, m_hi) = if line.x_major { (x0, x1) } else { (y0, y1) };
     let color_needed = tile.color.is_some() && state.color_mask.iter().any(|&m| m);
     let (a, b) = (&line.a, &line.b);

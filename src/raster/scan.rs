@@ -35,6 +35,13 @@ impl TileRect {
         TileRect { x0, y0, x1: (x0 + TILE as i64).min(width as i64), y1: (y0 + TILE as i64).min(height as i64) }
     }
 
+    /// A primitive's pixel box [x0, y0, x1, y1) within this tile, or None when they miss.
+    #[inline]
+    pub fn clip(&self, bbox: [i64; 4]) -> Option<(i64, i64, i64, i64)> {
+        let (x0, y0, x1, y1) = (bbox[0].max(self.x0), bbox[1].max(self.y0), bbox[2].min(self.x1), bbox[3].min(self.y1));
+        (x0 < x1 && y0 < y1).then_some((x0, y0, x1, y1))
+    }
+
     #[inline]
     pub fn local(&self, x: i64, y: i64) -> usize {
         ((y - self.y0) as usize) * TILE + (x - self.x0) as usize
@@ -62,13 +69,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     fs: &FS,
     flat_mask: u64,
 ) {
-    let x0 = tri.bbox[0].max(r.x0);
-    let x1 = tri.bbox[2].min(r.x1);
-    let y0 = tri.bbox[1].max(r.y0);
-    let y1 = tri.bbox[3].min(r.y1);
-    if x0 >= x1 || y0 >= y1 {
-        return;
-    }
+    let Some((x0, y0, x1, y1)) = r.clip(tri.bbox) else { return };
     let color_needed = tile.color.is_some() && state.color_mask.iter().any(|&m| m);
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
 
