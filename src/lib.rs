@@ -9,5 +9,6 @@ pub mod math;
 pub mod prt;
 pub mod raster;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod sh;

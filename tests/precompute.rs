@@ -5,6 +5,9 @@
 use std::f64::consts::PI;
 
 use glam::DVec3;
+mod common;
+
+use common::prt::{bvh_of, methods, sigma, transfer_at};
 use prtref::prt::bvh::Bvh;
 use prtref::prt::hemicube::Hemicube;
 use prtref::prt::transfer::{self, Method, TransferInput, TransferStats};
@@ -12,36 +15,6 @@ use prtref::scene::{Mesh, procedural};
 use prtref::sh::basis::Y00;
 use prtref::sh::lights::Light;
 use prtref::sh::{SampleSet, ShTable};
-
-fn bvh_of(meshes: &[&Mesh]) -> Bvh {
-    let mut tris = vec![];
-    for m in meshes {
-        for t in &m.indices {
-            tris.push(t.map(|i| DVec3::from(m.positions[i as usize])));
-        }
-    }
-    Bvh::build(tris)
-}
-
-fn transfer_at(table: &ShTable, bvh: &Bvh, method: Method, p: DVec3, n: DVec3, eps: f64) -> Vec<f64> {
-    let inp = TransferInput { table, bvh, method, eps, far: 100.0, cull: true };
-    let stats = TransferStats::default();
-    transfer::compute(&inp, &[p.to_array()], &[n.to_array()], &stats, &|| {}).unwrap()
-}
-
-fn methods() -> [Method; 2] {
-    [Method::Hemicube { res: 64 }, Method::Raycast]
-}
-
-/// Plain Monte Carlo standard error of eq 9 for f at the table's samples (bounds the
-/// stratified estimator's error).
-fn sigma(table: &ShTable, f: impl Fn([f64; 3]) -> f64, i: usize) -> f64 {
-    let n = table.len() as f64;
-    let vals: Vec<f64> =
-        (0..table.len()).map(|k| f(table.samples.samples[k].dir) * table.row(k)[i] * 4.0 * PI).collect();
-    let mean = vals.iter().sum::<f64>() / n;
-    (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n * n)).sqrt()
-}
 
 #[test]
 fn open_plane_gets_the_clamped_cosine() {

@@ -1,6 +1,7 @@
-//! Properties of the SH core (PAPER.md eqs 3–14): orthonormality, the addition theorem to
-//! l = 1000, the sampler's weights and strata, known values, parity, exact reconstruction,
-//! closed form vs Monte Carlo, and rotation. Every assertion here can fail.
+//! Properties of the SH core (PAPER.md eqs 3–14): orthonormality, the sampler's weights and
+//! strata, known values, parity, exact reconstruction, closed form vs Monte Carlo, and
+//! rotation. The extreme cases (l = 1000, poles, denormal directions, N = 1 and 10⁷) are in
+//! tests/stability.rs. Every assertion here can fail.
 
 use std::f64::consts::PI;
 
@@ -73,57 +74,6 @@ fn gram_matrix_by_monte_carlo_converges() {
     assert!(errs[2] < 0.01, "at N = 10^4: {errs:?}");
     for w in errs.windows(2) {
         assert!(w[1] < w[0], "{errs:?}");
-    }
-}
-
-/// Σ_m y_lm(s)² = (2l+1)/4π, for every l ≤ 1000, at random directions, both poles, 1e-12 from
-/// them and on the equator: the high-band stability test of the recurrences.
-#[test]
-fn addition_theorem_to_l_1000() {
-    let bands = 1001;
-    let mut y = vec![0.0; bands * bands];
-    let mut dirs = vec![[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]];
-    for eps in [1e-12, 1e-6] {
-        dirs.push(basis::normalize([eps, 0.0, 1.0]).unwrap());
-        dirs.push(basis::normalize([0.0, eps, -1.0]).unwrap());
-        dirs.push(basis::normalize([eps, -eps, 1.0]).unwrap());
-    }
-    let samples = SampleSet::stratified(16, 99);
-    dirs.extend(samples.samples.iter().map(|s| s.dir));
-    let mut worst: f64 = 0.0;
-    for d in dirs {
-        basis::eval(bands, d, &mut y).unwrap();
-        for l in 0..bands {
-            let mut sum = 0.0;
-            for m in -(l as i64)..=(l as i64) {
-                let v = y[index(l, m)];
-                assert!(v.is_finite(), "non-finite y at l={l} m={m} dir={d:?}");
-                sum += v * v;
-            }
-            let want = (2 * l + 1) as f64 / (4.0 * PI);
-            let rel = (sum - want).abs() / want;
-            assert!(rel < 1e-12, "l={l} dir={d:?}: Σ y² = {sum} vs {want} (rel {rel:e})");
-            worst = worst.max(rel);
-        }
-    }
-    println!("addition theorem, l ≤ 1000: worst relative error {worst:.3e}");
-}
-
-#[test]
-fn poles_are_exact() {
-    let mut y = vec![0.0; 64 * 64];
-    basis::eval(64, [0.0, 0.0, 1.0], &mut y).unwrap();
-    for l in 0..64 {
-        for m in -(l as i64)..=(l as i64) {
-            let v = y[index(l, m)];
-            if m == 0 {
-                // y_l^0(+z) = K_l exactly up to rounding of the recurrence.
-                let k = ((2 * l + 1) as f64 / (4.0 * PI)).sqrt();
-                assert!((v - k).abs() < 1e-13 * k, "l={l}");
-            } else {
-                assert_eq!(v, 0.0, "l={l} m={m} must vanish at the pole");
-            }
-        }
     }
 }
 
@@ -277,15 +227,6 @@ fn sampler_weights_strata_and_uniformity() {
         let mean = s.samples.iter().map(|s| s.dir[c]).sum::<f64>() / n as f64;
         assert!(mean.abs() < 4.0 / (3.0 * n as f64).sqrt(), "component {c} mean {mean}");
     }
-}
-
-#[test]
-fn non_square_sample_counts() {
-    let s = SampleSet::stratified(10, 1);
-    assert_eq!(s.strata_per_side, 3);
-    assert_eq!(s.len(), 10);
-    assert!(s.samples.iter().all(|x| x.dir.iter().all(|c| c.is_finite())));
-    assert!(SampleSet::stratified(0, 1).is_empty());
 }
 
 fn random_rotation(a: f64, b: f64, c: f64) -> [[f64; 3]; 3] {

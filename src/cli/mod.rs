@@ -4,6 +4,7 @@ mod compare;
 mod figures;
 mod precompute;
 mod render;
+mod report;
 mod sh;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +30,9 @@ pub enum Command {
     Demo(figures::DemoArgs),
     /// The paper's figures 6, 10, 11 and 12 as labelled sheets (skipped where a mesh is absent).
     Figures(figures::FiguresArgs),
+    /// Error against run time for every knob (samples, hemi-cube resolution, visibility, bands,
+    /// light projection), as report.md, CSV tables and log–log plots.
+    Report(report::ReportArgs),
     /// Render a scene with the hybrid method (SH lighting + shadow map + Phong specular).
     Render(render::RenderArgs),
     /// Spherical-harmonics tools: evaluate the basis, project lights.
@@ -54,6 +58,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Compare(a) => compare::run(a),
         Command::Export(a) => render::export(a),
         Command::Figures(a) => figures::figures(a),
+        Command::Report(a) => report::run(a),
     }
 }
 

@@ -78,9 +78,7 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
         opts.bands = b;
     }
     if let Some(e) = a.epsilon {
-        if !(e > 0.0 && e < 0.1) {
-            return Err(Failure::Usage(format!("--epsilon must be in (0, 0.1), got {e}")));
-        }
+        prt::check_epsilon(e).map_err(|m| Failure::Usage(format!("--{m}")))?;
         opts.epsilon = e;
     }
     match a.visibility {

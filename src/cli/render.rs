@@ -41,7 +41,7 @@ pub struct RenderArgs {
     pub cache: Option<PathBuf>,
 }
 
-fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
+pub fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| Failure::Usage(format!("--size '{s}' is not WxH")))?;
     let (w, h): (usize, usize) = (
         w.trim().parse().map_err(|_| Failure::Usage(format!("--size '{s}': bad width")))?,

@@ -17,6 +17,20 @@ use crate::scene::Scene;
 /// ε, the eye's offset along the vertex normal, as a fraction of the scene's bounding-box
 /// diagonal (docs/precompute.md says how it was chosen).
 pub const DEFAULT_EPSILON: f64 = 1e-4;
+/// The allowed range of ε (fractions of the diagonal), docs/stability.md: below 10⁻⁹ the offset
+/// comes within a few million ulps of the coordinates of a vertex and the near plane (ε/100)
+/// within ten thousand; above 0.1 the eye is no longer near its vertex.
+pub const EPSILON_RANGE: (f64, f64) = (1e-9, 0.1);
+
+/// Checks ε against [`EPSILON_RANGE`].
+pub fn check_epsilon(e: f64) -> Result<(), String> {
+    let (lo, hi) = EPSILON_RANGE;
+    if e >= lo && e <= hi {
+        Ok(())
+    } else {
+        Err(format!("epsilon must be in [{lo:e}, {hi}] (a fraction of the scene diagonal), got {e}"))
+    }
+}
 
 /// The BVH over every triangle of the scene (all objects occlude, whether or not they receive
 /// transfer).
@@ -79,6 +93,7 @@ pub fn precompute(
     if opts.samples == 0 || opts.bands == 0 || opts.bands > 32 {
         return Err(format!("samples must be ≥ 1 and bands in 1..=32 (got {} and {})", opts.samples, opts.bands));
     }
+    check_epsilon(opts.epsilon)?;
     if opts.samples.saturating_mul(opts.bands * opts.bands) > 200_000_000 {
         return Err(format!(
             "{} samples × {} coefficients is too large a table",

@@ -30,9 +30,15 @@ impl LightSh {
     /// With SH-only lights besides the directional one, projected once: in closed form where
     /// they have one, else by Monte Carlo over the paper's 10,000 samples (environment maps).
     pub fn with_environment(spec: &LightSpec, env: &[Light], bands: usize, seed: u64) -> LightSh {
+        LightSh::with_samples(spec, env, bands, seed, crate::sh::PAPER_SAMPLES)
+    }
+
+    /// As [`LightSh::with_environment`] with `samples` Monte Carlo directions instead of the
+    /// paper's 10,000 (the report's light-projection sweep).
+    pub fn with_samples(spec: &LightSpec, env: &[Light], bands: usize, seed: u64, samples: usize) -> LightSh {
         let needs_table =
             spec.projection == LightProjection::MonteCarlo || env.iter().any(|e| e.closed_form(bands).is_none());
-        let table = needs_table.then(|| ShTable::new(SampleSet::stratified(crate::sh::PAPER_SAMPLES, seed), bands));
+        let table = needs_table.then(|| ShTable::new(SampleSet::stratified(samples.max(1), seed), bands));
         let mut environment = vec![0.0; bands * bands];
         for e in env {
             let c = match e.closed_form(bands) {

@@ -34,6 +34,9 @@ pub struct Mesh {
     pub corner_uvs: Option<Vec<[f32; 2]>>,
     /// Faces dropped as degenerate.
     pub dropped_faces: usize,
+    /// Faces dropped as exact repeats of an earlier face (same vertices, same winding): they
+    /// would count twice in the angle-weighted normals and change nothing else.
+    pub duplicate_faces: usize,
     /// Vertices whose weighted normal cancelled and which took their largest face's normal.
     pub fallback_normals: usize,
 }
@@ -235,7 +238,9 @@ impl Mesh {
             });
             remap[i] = id;
         }
-        // Drop degenerate faces.
+        // Drop degenerate faces and repeats (a face and its reverse are both kept: two-sided).
+        let mut seen: std::collections::HashSet<[u32; 3]> = std::collections::HashSet::new();
+        let mut duplicate_faces = 0;
         let mut kept: Vec<[u32; 3]> = vec![];
         let mut kept_corners: Vec<usize> = vec![];
         for (f, t) in tris.iter().enumerate() {
@@ -248,10 +253,16 @@ impl Mesh {
             if w[0] == w[1] || w[1] == w[2] || w[0] == w[2] || (b - a).cross(c - a).length_squared() == 0.0 {
                 continue;
             }
+            // The rotation starting at the smallest index: the same face whichever corner comes first.
+            let r = (0..3).min_by_key(|&k| w[k]).unwrap_or(0);
+            if !seen.insert([w[r], w[(r + 1) % 3], w[(r + 2) % 3]]) {
+                duplicate_faces += 1;
+                continue;
+            }
             kept.push(w);
             kept_corners.push(f);
         }
-        let dropped_faces = tris.len() - kept.len();
+        let dropped_faces = tris.len() - kept.len() - duplicate_faces;
         if kept.is_empty() {
             return Err(err(format!("{source}: no triangles (after dropping {dropped_faces} degenerate faces)")));
         }
@@ -321,7 +332,16 @@ impl Mesh {
         }
         let corner_uvs =
             corner_uvs.map(|uv| kept_corners.iter().flat_map(|&f| [uv[3 * f], uv[3 * f + 1], uv[3 * f + 2]]).collect());
-        Ok(Mesh { name: name.to_string(), positions, normals, indices, corner_uvs, dropped_faces, fallback_normals })
+        Ok(Mesh {
+            name: name.to_string(),
+            positions,
+            normals,
+            indices,
+            corner_uvs,
+            dropped_faces,
+            duplicate_faces,
+            fallback_normals,
+        })
     }
 
     /// The mesh under an affine transform: positions by M, normals by the inverse transpose of

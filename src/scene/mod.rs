@@ -328,8 +328,8 @@ impl Scene {
                 "{p}: [precompute] needs samples ≥ 1, bands in 1..=32 and an even hemicube_res in 2..=4096"
             ));
         }
-        if !(s.epsilon > 0.0 && s.epsilon < 0.1) {
-            return Err(format!("{p}: [precompute] epsilon must be in (0, 0.1), got {}", s.epsilon));
+        if let Err(m) = crate::prt::check_epsilon(s.epsilon) {
+            return Err(format!("{p}: [precompute] {m}"));
         }
         if file.objects.is_empty() {
             return Err(format!("{p}: the scene has no [[object]]"));

@@ -62,25 +62,9 @@ fn unit_f64(rng: &mut Pcg64) -> f64 {
 impl SampleSet {
     /// N jittered-stratified samples from `seed`. N = 0 gives an empty set.
     pub fn stratified(n: usize, seed: u64) -> SampleSet {
-        let k = isqrt(n);
-        let mut rng = Pcg64::new(seed as u128 ^ 0xcafe_f00d_d15e_a5e5_u128 << 64, 0x0a02_bdbf_7bb3_c0a7_u128);
-        let mut samples = Vec::with_capacity(n);
-        let inv_k = if k > 0 { 1.0 / k as f64 } else { 0.0 };
-        for j in 0..k {
-            for i in 0..k {
-                let a = unit_f64(&mut rng);
-                let b = unit_f64(&mut rng);
-                let xi_x = (i as f64 + a) * inv_k;
-                let xi_y = (j as f64 + b) * inv_k;
-                samples.push(Sample::from_unit_square(xi_x.min(MAX_BELOW_ONE), xi_y.min(MAX_BELOW_ONE)));
-            }
-        }
-        for _ in k * k..n {
-            let a = unit_f64(&mut rng);
-            let b = unit_f64(&mut rng);
-            samples.push(Sample::from_unit_square(a, b));
-        }
-        SampleSet { samples, seed, strata_per_side: k }
+        let it = StratifiedIter::new(n, seed);
+        let k = it.k;
+        SampleSet { samples: it.collect(), seed, strata_per_side: k }
     }
 
     /// Plain (unstratified) uniform random samples, for the convergence comparison in reports.
@@ -107,6 +91,52 @@ impl SampleSet {
     /// The Monte Carlo weight of every sample, 4π/N (eq 2 with uniform density).
     pub fn weight(&self) -> f64 {
         if self.samples.is_empty() { 0.0 } else { 4.0 * std::f64::consts::PI / self.samples.len() as f64 }
+    }
+}
+
+/// The stratified samples one at a time, in O(1) memory: the same sequence as
+/// [`SampleSet::stratified`] for any N (10⁷ and beyond: nothing is allocated and every index
+/// stays in u64/u128 range).
+pub struct StratifiedIter {
+    rng: Pcg64,
+    n: usize,
+    /// Strata per side: k = ⌊√N⌋.
+    pub k: usize,
+    i: usize,
+}
+
+impl StratifiedIter {
+    pub fn new(n: usize, seed: u64) -> StratifiedIter {
+        let rng = Pcg64::new(seed as u128 ^ 0xcafe_f00d_d15e_a5e5_u128 << 64, 0x0a02_bdbf_7bb3_c0a7_u128);
+        StratifiedIter { rng, n, k: isqrt(n), i: 0 }
+    }
+}
+
+impl Iterator for StratifiedIter {
+    type Item = Sample;
+
+    fn next(&mut self) -> Option<Sample> {
+        if self.i >= self.n {
+            return None;
+        }
+        let (k, i) = (self.k, self.i);
+        self.i += 1;
+        let a = unit_f64(&mut self.rng);
+        let b = unit_f64(&mut self.rng);
+        // k² ≤ N ≤ usize::MAX, so k·k does not overflow.
+        if i < k * k {
+            let inv_k = 1.0 / k as f64;
+            let xi_x = ((i % k) as f64 + a) * inv_k;
+            let xi_y = ((i / k) as f64 + b) * inv_k;
+            Some(Sample::from_unit_square(xi_x.min(MAX_BELOW_ONE), xi_y.min(MAX_BELOW_ONE)))
+        } else {
+            Some(Sample::from_unit_square(a, b))
+        }
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = self.n - self.i;
+        (left, Some(left))
     }
 }
 

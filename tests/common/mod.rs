@@ -1,6 +1,8 @@
 //! Shared helpers for the rasterizer tests: shaders that take window coordinates directly.
 #![allow(dead_code)]
 
+pub mod prt;
+
 use prtref::raster::*;
 
 /// Vertex = (window x, window y, window z in [0, 1], attribute); clip = NDC with w = 1.
