@@ -186,6 +186,15 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
             timings.transfer,
             receivers as f64 / timings.transfer.max(1e-9)
         );
+        for o in &scene.objects {
+            let m = &o.mesh;
+            if m.dropped_faces + m.duplicate_faces + m.fallback_normals > 0 {
+                eprintln!(
+                    "  {}: dropped {} degenerate and {} repeated faces; {} vertices took their largest face's normal",
+                    o.name, m.dropped_faces, m.duplicate_faces, m.fallback_normals
+                );
+            }
+        }
         let drawn = stats.triangles_drawn.load(std::sync::atomic::Ordering::Relaxed);
         let rays = stats.rays.load(std::sync::atomic::Ordering::Relaxed);
         if drawn > 0 {
