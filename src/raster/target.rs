@@ -130,11 +130,14 @@ impl Framebuffer {
         self.linear(&self.stencil)
     }
 
+    /// Tiled storage to rows, bottom to top, one tile row's run of up to TILE pixels at a time.
     fn linear<T: Copy>(&self, buf: &[T]) -> Vec<T> {
         let mut out = Vec::with_capacity(self.width * self.height);
         for y in 0..self.height {
-            for x in 0..self.width {
-                out.push(buf[self.index(x, y)]);
+            for tx in 0..self.tiles_x {
+                let start = self.index(tx * TILE, y);
+                let run = TILE.min(self.width - tx * TILE);
+                out.extend_from_slice(&buf[start..start + run]);
             }
         }
         out

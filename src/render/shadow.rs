@@ -68,7 +68,7 @@ pub fn render(casters: &[(&[HybridVertex], &[u32])], light_vp: DMat4, spec: &Sha
         raster::draw(&mut fb, &st, &vs, &NoColor, verts, idx, Topology::Triangles, Exec::Parallel)
             .expect("mesh indices are validated");
     }
-    let texture = Texture::r32f(n, n, &fb.read_depth(), false).expect("square texture of a valid size");
+    let texture = Texture::r32f_owned(n, n, fb.read_depth(), false).expect("square texture of a valid size");
     let bias = DMat4::from_translation(DVec3::splat(0.5)) * DMat4::from_scale(DVec3::splat(0.5));
     ShadowMap { texture, light_vp, bias }
 }
