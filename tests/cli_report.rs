@@ -46,7 +46,7 @@ fn quick_report_writes_tables_plots_and_sane_numbers() {
     for f in ["report.md", "transfer.csv", "convergence.csv", "bands.csv", "light.csv"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
-    for f in ["transfer.png", "convergence.png", "bands.png", "light.png"] {
+    for f in ["transfer.png", "convergence.png", "bands.png", "bands_coefficients.png", "light.png"] {
         let img = image::open(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(img.width() > 400 && img.height() > 300, "{f}");
     }

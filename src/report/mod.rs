@@ -1030,6 +1030,30 @@ impl Report {
             front: self.bands_rows.iter().filter(|r| r.front).map(|r| (r.whole_s, r.pipeline_rms)).collect(),
             refs: vec![],
         };
+        let per_coeff = Plot {
+            title: "Bands: error vs coefficients".into(),
+            x_label: "coefficients B^2 (B = 1..8)".into(),
+            y_label: "relative error vs direct integration (shading) and vs the cone (light)".into(),
+            series: vec![
+                Series {
+                    name: "shading, pipeline (hemi-cube)".into(),
+                    rgb: PALETTE[0],
+                    points: self.bands_rows.iter().map(|r| ((r.bands * r.bands) as f64, r.pipeline_rms)).collect(),
+                },
+                Series {
+                    name: "shading, reference transfer truncated".into(),
+                    rgb: PALETTE[3],
+                    points: self.bands_rows.iter().map(|r| ((r.bands * r.bands) as f64, r.shade_rms)).collect(),
+                },
+                Series {
+                    name: "the light's own truncation".into(),
+                    rgb: PALETTE[4],
+                    points: self.bands_rows.iter().map(|r| ((r.bands * r.bands) as f64, r.light_trunc)).collect(),
+                },
+            ],
+            front: vec![],
+            refs: vec![],
+        };
         let floor = 1e-17;
         let light = Plot {
             title: "Light projection: error vs time per frame".into(),
@@ -1048,7 +1072,13 @@ impl Report {
             front: self.light.iter().filter(|r| r.front).map(|r| (r.per_frame_s, r.coeff_err.max(floor))).collect(),
             refs: vec![],
         };
-        vec![("transfer.png", transfer), ("convergence.png", convergence), ("bands.png", bands), ("light.png", light)]
+        vec![
+            ("transfer.png", transfer),
+            ("convergence.png", convergence),
+            ("bands.png", bands),
+            ("bands_coefficients.png", per_coeff),
+            ("light.png", light),
+        ]
     }
 
     pub fn markdown(&self) -> String {
@@ -1108,7 +1138,10 @@ impl Report {
             fmt3(self.light_angle)
         );
         s += &t[2].markdown();
-        let _ = writeln!(s, "\n![bands](bands.png)\n\n## Light projection per frame\n");
+        let _ = writeln!(
+            s,
+            "\n![bands](bands.png)\n\n![bands by coefficients](bands_coefficients.png)\n\n## Light projection per frame\n"
+        );
         let _ = writeln!(
             s,
             "Over {} frames of the light turning {}° per frame; errors are the maximum over frames against the closed \

@@ -42,21 +42,44 @@ const RIGHT: f32 = 290.0;
 const TOP: f32 = 44.0;
 const BOTTOM: f32 = 64.0;
 
-/// Decade range [10^a, 10^b] covering the positive finite values.
-fn decades(v: impl Iterator<Item = f64>) -> (i32, i32) {
+/// A log axis: its ends and its labelled ticks.
+#[derive(Clone, Debug, PartialEq)]
+struct Axis {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+/// Mantissas of the "nice" values an axis may end or tick at.
+const NICE: [f64; 10] = [1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0];
+
+/// The axis covering the positive finite values: whole decades with a tick at each when the
+/// data span a decade or more; otherwise the nearest nice values around them, ticked at every
+/// nice value between (so a knob whose time hardly changes is not squashed into a corner).
+fn axis(v: impl Iterator<Item = f64>) -> Axis {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v.filter(|x| x.is_finite() && *x > 0.0) {
         lo = lo.min(x);
         hi = hi.max(x);
     }
     if !lo.is_finite() {
-        return (0, 1);
+        return Axis { lo: 1.0, hi: 10.0, ticks: vec![1.0, 10.0] };
     }
-    let (a, mut b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-    if b <= a {
-        b = a + 1;
+    let nice = |k: i32| NICE.iter().map(move |m| m * 10f64.powi(k));
+    let (ka, kb) = (lo.log10().floor() as i32, hi.log10().floor() as i32);
+    let below = nice(ka).filter(|&c| c <= lo * (1.0 + 1e-12)).fold(10f64.powi(ka), f64::max);
+    let above =
+        (ka..=kb + 1).flat_map(nice).find(|&c| c >= hi * (1.0 - 1e-12) && c > below).unwrap_or(10f64.powi(kb + 1));
+    if above / below >= 10.0 {
+        let (a, mut b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        if b <= a {
+            b = a + 1;
+        }
+        return Axis { lo: 10f64.powi(a), hi: 10f64.powi(b), ticks: (a..=b).map(|k| 10f64.powi(k)).collect() };
     }
-    (a, b)
+    let ticks =
+        (ka..=kb + 1).flat_map(nice).filter(|&c| c >= below * (1.0 - 1e-12) && c <= above * (1.0 + 1e-12)).collect();
+    Axis { lo: below, hi: above, ticks }
 }
 
 fn paint(rgb: [u8; 3]) -> Paint<'static> {
@@ -66,12 +89,21 @@ fn paint(rgb: [u8; 3]) -> Paint<'static> {
     p
 }
 
-fn decade_label(k: i32) -> String {
-    match k {
-        0 => "1".into(),
-        1 => "10".into(),
-        2 => "100".into(),
-        _ => format!("1e{k}"),
+fn tick_label(v: f64) -> String {
+    let k = v.log10().round() as i32;
+    if (v / 10f64.powi(k) - 1.0).abs() < 1e-9 {
+        return match k {
+            0 => "1".into(),
+            1 => "10".into(),
+            2 => "100".into(),
+            _ => format!("1e{k}"),
+        };
+    }
+    if (0.01..10_000.0).contains(&v) {
+        let s = format!("{v:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.1e}")
     }
 }
 
@@ -82,27 +114,28 @@ impl Plot {
         let mut pm = Pixmap::new(W, H).ok_or("plot canvas")?;
         pm.fill(Color::from_rgba8(255, 255, 255, 255));
         let pts = || self.series.iter().flat_map(|s| s.points.iter().copied());
-        let (xa, xb) = decades(pts().map(|p| p.0));
-        let (ya, yb) = decades(pts().map(|p| p.1));
+        let (xa, ya) = (axis(pts().map(|p| p.0)), axis(pts().map(|p| p.1)));
+        let (xl, xr) = (xa.lo.log10(), xa.hi.log10());
+        let (yl, yr) = (ya.lo.log10(), ya.hi.log10());
         let (pw, ph) = (W as f32 - LEFT - RIGHT, H as f32 - TOP - BOTTOM);
         let map = move |x: f64, y: f64| -> (f32, f32) {
-            let u = (x.log10() - xa as f64) / (xb - xa) as f64;
-            let v = (y.log10() - ya as f64) / (yb - ya) as f64;
+            let u = (x.log10() - xl) / (xr - xl);
+            let v = (y.log10() - yl) / (yr - yl);
             (LEFT + u as f32 * pw, TOP + ph - v as f32 * ph)
         };
         let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite() && p.0 > 0.0 && p.1 > 0.0;
         let grid = Stroke { width: 1.0, ..Stroke::default() };
         // Decade grid and labels.
-        for k in xa..=xb {
-            let (x, _) = map(10f64.powi(k), 10f64.powi(ya));
+        for &t in &xa.ticks {
+            let (x, _) = map(t, ya.lo);
             line(&mut pm, (x, TOP), (x, TOP + ph), [225, 225, 225], &grid);
-            let s = decade_label(k);
+            let s = tick_label(t);
             draw_text(&mut pm, x - 4.0 * s.len() as f32, TOP + ph + 8.0, &s, 1.0, [40, 40, 40]);
         }
-        for k in ya..=yb {
-            let (_, y) = map(10f64.powi(xa), 10f64.powi(k));
+        for &t in &ya.ticks {
+            let (_, y) = map(xa.lo, t);
             line(&mut pm, (LEFT, y), (LEFT + pw, y), [225, 225, 225], &grid);
-            let s = decade_label(k);
+            let s = tick_label(t);
             draw_text(&mut pm, LEFT - 8.0 - 8.0 * s.len() as f32, y - 4.0, &s, 1.0, [40, 40, 40]);
         }
         let axis = Stroke { width: 1.5, ..Stroke::default() };
@@ -134,9 +167,9 @@ impl Plot {
         }
         // Reference slopes, dashed, across the plot's x range.
         for (k, r) in self.refs.iter().enumerate() {
-            let (x0, x1) = (10f64.powi(xa), 10f64.powi(xb));
+            let (x0, x1) = (xa.lo, xa.hi);
             let y = |x: f64| r.anchor.1 * (x / r.anchor.0).powf(r.slope);
-            let (ylo, yhi) = (10f64.powi(ya), 10f64.powi(yb));
+            let (ylo, yhi) = (ya.lo, ya.hi);
             // The part of the line inside the y range: y(x) ∈ [ylo, yhi] between these two x.
             let clip_x = |yv: f64| r.anchor.0 * (yv / r.anchor.1).powf(1.0 / r.slope);
             let (c0, c1) = (clip_x(ylo), clip_x(yhi));
@@ -258,10 +291,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn decade_range_covers_the_points() {
-        assert_eq!(decades([0.003, 0.2].into_iter()), (-3, 0));
-        assert_eq!(decades([1.0].into_iter()), (0, 1));
-        assert_eq!(decades([-1.0, f64::NAN].into_iter()), (0, 1));
+    fn axes_cover_the_points() {
+        let a = axis([0.003, 0.2].into_iter());
+        assert_eq!((a.lo, a.hi, a.ticks.len()), (1e-3, 1.0, 4));
+        let a = axis([-1.0, f64::NAN].into_iter());
+        assert_eq!((a.lo, a.hi), (1.0, 10.0));
+        // Less than a decade: nice ends around the data, ticks between.
+        let a = axis([10.5, 11.3].into_iter());
+        assert_eq!((a.lo, a.hi), (10.0, 12.0));
+        assert_eq!(a.ticks, vec![10.0, 12.0]);
+        let a = axis([1.0].into_iter());
+        assert!(a.lo <= 1.0 && a.hi > 1.0, "{a:?}");
+        assert_eq!(tick_label(0.0025), "2.5e-3");
+        assert_eq!(tick_label(12.0), "12");
+        assert_eq!(tick_label(1e-5), "1e-5");
+        assert_eq!(tick_label(1.5e-5), "1.5e-5");
     }
 
     #[test]
