@@ -501,6 +501,21 @@ fn median_time(mut f: impl FnMut()) -> f64 {
     times[times.len() / 2]
 }
 
+/// Transfer of the subset's vertices with `table` and `method`, and the wall seconds per vertex.
+fn subset_transfer(
+    scene: &Scene,
+    bvh: &Bvh,
+    sub: &Subset,
+    table: &ShTable,
+    method: Method,
+) -> Result<(Vec<f64>, f64), String> {
+    let eps = scene.settings.epsilon * scene.diagonal();
+    let inp = transfer::TransferInput { table, bvh, method, eps, far: 2.0 * scene.diagonal(), cull: true };
+    let t = Instant::now();
+    let q = transfer::compute(&inp, &sub.positions, &sub.normals, &transfer::TransferStats::default(), &|| {})?;
+    Ok((q, t.elapsed().as_secs_f64() / sub.ids.len() as f64))
+}
+
 /// Runs every sweep. `image` size and whole-mesh runs as `opts` says.
 pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String> {
     let t_all = Instant::now();
@@ -519,7 +534,6 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
     say(opts, &format!("reference done in {:.1} s", reference.seconds));
     let light0 =
         LightSh::with_environment(&scene.light, &scene.environment, bands, scene.settings.seed).coefficients(0);
-    let eps = scene.settings.epsilon * scene.diagonal();
     let can_render = bands <= 4;
     if !can_render {
         notes.push(format!("the renderer takes at most 4 bands; the scene has {bands}, so no image-space comparison"));
@@ -551,17 +565,7 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
     for &(method, n) in &configs {
         let table = ShTable::new(SampleSet::stratified(n, scene.settings.seed), bands);
         let (q, whole_s, per_vertex_us, img) = if opts.quick {
-            let inp = transfer::TransferInput {
-                table: &table,
-                bvh: &bvh,
-                method,
-                eps,
-                far: 2.0 * scene.diagonal(),
-                cull: true,
-            };
-            let t = Instant::now();
-            let q = transfer::compute(&inp, &sub.positions, &sub.normals, &transfer::TransferStats::default(), &|| {})?;
-            let pv = t.elapsed().as_secs_f64() / sub.ids.len() as f64;
+            let (q, pv) = subset_transfer(scene, &bvh, &sub, &table, method)?;
             (q, pv * sub.total as f64, pv * 1e6, None)
         } else {
             let popts =
@@ -619,17 +623,8 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
                 SampleSet::uniform_random(n, scene.settings.seed)
             };
             let table = ShTable::new(set, bands);
-            let inp = transfer::TransferInput {
-                table: &table,
-                bvh: &bvh,
-                method: Method::Raycast,
-                eps,
-                far: 2.0 * scene.diagonal(),
-                cull: true,
-            };
-            let t = Instant::now();
-            let q = transfer::compute(&inp, &sub.positions, &sub.normals, &transfer::TransferStats::default(), &|| {})?;
-            let pv = t.elapsed().as_secs_f64() / sub.ids.len() as f64 * 1e6;
+            let (q, pv) = subset_transfer(scene, &bvh, &sub, &table, Method::Raycast)?;
+            let pv = pv * 1e6;
             convergence.push(ConvergenceRow {
                 sampler,
                 samples: n,
@@ -674,17 +669,7 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
         };
         let (shade_rms, shade_max) = shade(&reference.q, r2);
         let table = ShTable::new(SampleSet::stratified(base_n, scene.settings.seed), b);
-        let inp = transfer::TransferInput {
-            table: &table,
-            bvh: &bvh,
-            method: Method::Hemicube { res: base_r },
-            eps,
-            far: 2.0 * scene.diagonal(),
-            cull: true,
-        };
-        let t = Instant::now();
-        let q = transfer::compute(&inp, &sub.positions, &sub.normals, &transfer::TransferStats::default(), &|| {})?;
-        let pv = t.elapsed().as_secs_f64() / sub.ids.len() as f64;
+        let (q, pv) = subset_transfer(scene, &bvh, &sub, &table, Method::Hemicube { res: base_r })?;
         let (pipeline_rms, _) = shade(&q, b2);
         bands_rows.push(BandRow {
             bands: b,

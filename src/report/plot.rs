@@ -216,15 +216,7 @@ impl Plot {
         }
         for p in &front {
             let (x, y) = map(p.0, p.1);
-            if let Some(c) = PathBuilder::from_circle(x, y, 7.0) {
-                pm.stroke_path(
-                    &c,
-                    &paint([0, 0, 0]),
-                    &Stroke { width: 1.6, ..Stroke::default() },
-                    Transform::identity(),
-                    None,
-                );
-            }
+            ring(&mut pm, x, y, 7.0);
         }
         // Legend.
         let lx = W as f32 - RIGHT + 16.0;
@@ -242,15 +234,7 @@ impl Plot {
             ly += 18.0;
         }
         if !front.is_empty() {
-            if let Some(c) = PathBuilder::from_circle(lx + 5.0, ly + 4.0, 6.0) {
-                pm.stroke_path(
-                    &c,
-                    &paint([0, 0, 0]),
-                    &Stroke { width: 1.6, ..Stroke::default() },
-                    Transform::identity(),
-                    None,
-                );
-            }
+            ring(&mut pm, lx + 5.0, ly + 4.0, 6.0);
             draw_text(&mut pm, lx + 16.0, ly, "Pareto front", 1.0, [20, 20, 20]);
             ly += 18.0;
         }
@@ -275,6 +259,13 @@ fn wrap(s: &str, width: usize) -> Vec<String> {
         }
     }
     out
+}
+
+/// The black ring that marks a point of the front.
+fn ring(pm: &mut Pixmap, x: f32, y: f32, r: f32) {
+    if let Some(c) = PathBuilder::from_circle(x, y, r) {
+        pm.stroke_path(&c, &paint([0, 0, 0]), &Stroke { width: 1.6, ..Stroke::default() }, Transform::identity(), None);
+    }
 }
 
 fn line(pm: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3], stroke: &Stroke) {
