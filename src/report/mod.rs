@@ -807,6 +807,8 @@ fn with_projection(spec: &crate::scene::LightSpec, p: LightProjection) -> crate:
 
 impl Report {
     pub fn tables(&self) -> Vec<Table> {
+        // The image metrics and the front mark close the transfer and light tables alike.
+        const IMAGE_HEADERS: [&str; 5] = ["image RMSE", "PSNR dB", "max levels", "pixels > 1/255", "front"];
         let img_cells = |i: &Option<ImageError>| -> Vec<Cell> {
             match i {
                 Some(e) => vec![Cell::F(e.rmse), Cell::F(e.psnr), Cell::F(e.max), Cell::I(e.over_1 as u64)],
@@ -826,12 +828,10 @@ impl Report {
                 "coeff rel L2",
                 "irradiance rel RMS",
                 "irradiance rel max",
-                "image RMSE",
-                "PSNR dB",
-                "max levels",
-                "pixels > 1/255",
-                "front",
-            ],
+            ]
+            .into_iter()
+            .chain(IMAGE_HEADERS)
+            .collect(),
             rows: self
                 .transfer
                 .iter()
@@ -908,18 +908,10 @@ impl Report {
         };
         let light = Table {
             name: "light",
-            headers: vec![
-                "projection",
-                "µs/frame",
-                "setup ms",
-                "coeff rel L2 (max over frames)",
-                "irradiance rel RMS",
-                "image RMSE",
-                "PSNR dB",
-                "max levels",
-                "pixels > 1/255",
-                "front",
-            ],
+            headers: vec!["projection", "µs/frame", "setup ms", "coeff rel L2 (max over frames)", "irradiance rel RMS"]
+                .into_iter()
+                .chain(IMAGE_HEADERS)
+                .collect(),
             rows: self
                 .light
                 .iter()
@@ -947,7 +939,7 @@ impl Report {
         let mut r_series = Series { name: format!("hemi-cube R sweep (N={base_n})"), rgb: PALETTE[1], points: vec![] };
         let mut ray = Series { name: "ray cast".into(), rgb: PALETTE[2], points: vec![] };
         let mut rows: Vec<&TransferRow> = self.transfer.iter().collect();
-        rows.sort_by_key(|r| (r.samples, matches!(r.method, Method::Hemicube { res } if res == base_r)));
+        rows.sort_by_key(|r| r.samples);
         for r in &rows {
             let p = (r.whole_s, r.error.rel_l2);
             match r.method {
