@@ -141,6 +141,22 @@ fn frames_are_identical_for_1_and_2_threads_and_match_the_golden_image() {
 }
 
 #[test]
+fn reused_targets_give_the_frames_of_fresh_ones() {
+    // An animation loop keeps one shadow map and one image between frames; each frame must be
+    // the bytes a fresh render of that frame gives (the light moves, so stale depth would show).
+    let s = scene(BOX_SCENE);
+    let (transfer, _) = render::load_or_precompute(&s, &tmp("reuse")).unwrap();
+    let r = Renderer::new(&s, &transfer, 96, 64).unwrap();
+    let mut targets = render::frame::FrameTargets::default();
+    for f in [0, 5, 1, 9] {
+        let t = r.render_mode_into(f, render::frame::Mode::Hybrid, &mut targets);
+        assert!(t.shadow_ms.is_some());
+        let reused = targets.image.as_ref().unwrap().read_rgba8();
+        assert!(reused == r.render(f).0.read_rgba8(), "frame {f} differs when the targets are reused");
+    }
+}
+
+#[test]
 fn render_command() {
     let d = tmp("cli");
     let f = d.join("box.toml");

@@ -88,10 +88,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let renderer = Renderer::new(&scene, &transfer, w, h).map_err(Failure::Run)?;
     let mut times = vec![];
     let mut first = None;
+    // Frames after the first reuse one set of targets, as an interactive loop would.
+    let mut targets = render::frame::FrameTargets::default();
     for f in 0..a.frames {
-        let (fb, t) = pool.install(|| renderer.render_mode(f, mode));
+        let t = pool.install(|| renderer.render_mode_into(f, mode, &mut targets));
         if f == 0 {
-            first = Some(fb);
+            first = targets.image.take();
         }
         times.push(t);
     }

@@ -84,17 +84,17 @@ impl Framebuffer {
     }
 
     pub fn clear_color(&mut self, c: [f32; 4]) {
-        self.color.iter_mut().for_each(|p| *p = c);
+        fill(&mut self.color, c);
     }
 
     /// glClearDepth: the value is clamped to [0, 1] as GL does.
     pub fn clear_depth(&mut self, d: f32) {
         let d = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
-        self.depth.iter_mut().for_each(|p| *p = d);
+        fill(&mut self.depth, d);
     }
 
     pub fn clear_stencil(&mut self, s: u8) {
-        self.stencil.iter_mut().for_each(|p| *p = s);
+        fill(&mut self.stencil, s);
     }
 
     pub fn color_at(&self, x: usize, y: usize) -> [f32; 4] {
@@ -195,6 +195,19 @@ impl Framebuffer {
         }
         out.reverse();
         out
+    }
+}
+
+/// A clear: large buffers are filled a run of tiles per task (every element gets the same
+/// constant, so the threads cannot change the result); small ones — the hemi-cube's faces,
+/// cleared on a thread that is already one of many — in place.
+fn fill<T: Copy + Send + Sync>(buf: &mut [T], v: T) {
+    const PAR: usize = 1 << 18;
+    if buf.len() >= PAR && rayon::current_num_threads() > 1 {
+        use rayon::prelude::*;
+        buf.par_chunks_mut(PAR / 4).for_each(|c| c.fill(v));
+    } else {
+        buf.fill(v);
     }
 }
 

@@ -15,6 +15,7 @@
 
 use super::setup::floor_i64;
 use super::state::CompareFunc;
+use super::target::{Attachments, Framebuffer, TILE, TILE_PIXELS};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -28,6 +29,13 @@ pub enum Format {
 pub enum Texels {
     Rgba(Vec<[f32; 4]>),
     Red(Vec<f32>),
+    /// One float per texel in a framebuffer's tile-major order (TILE×TILE squares, `tiles_x`
+    /// of them per row): a depth attachment sampled in place, as a GL depth texture bound to
+    /// an FBO is, without a read-back.
+    RedTiled {
+        data: Vec<f32>,
+        tiles_x: usize,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -97,12 +105,18 @@ fn quantize_weight(a: f32) -> f32 {
     ((a * s) as i32) as f32 / s
 }
 
-#[inline]
+#[inline(always)]
 fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
     match wrap {
         Wrap::Repeat => i.rem_euclid(n as i64) as usize,
         Wrap::ClampToEdge => i.clamp(0, n as i64 - 1) as usize,
     }
+}
+
+/// Texel (i, j)'s place in a framebuffer's tile-major storage (target.rs).
+#[inline(always)]
+fn tiled_index(i: usize, j: usize, tiles_x: usize) -> usize {
+    ((j / TILE) * tiles_x + i / TILE) * TILE_PIXELS + (j % TILE) * TILE + i % TILE
 }
 
 /// A float texture coordinate scaled to texels, made safe for integer conversion.
@@ -119,6 +133,7 @@ impl Level {
         match &self.data {
             Texels::Rgba(t) => t[j * self.width + i],
             Texels::Red(t) => [t[j * self.width + i], 0.0, 0.0, 1.0],
+            Texels::RedTiled { data, tiles_x } => [data[tiled_index(i, j, *tiles_x)], 0.0, 0.0, 1.0],
         }
     }
 
@@ -128,6 +143,7 @@ impl Level {
         match &self.data {
             Texels::Rgba(t) => t[j * self.width + i][0],
             Texels::Red(t) => t[j * self.width + i],
+            Texels::RedTiled { data, tiles_x } => data[tiled_index(i, j, *tiles_x)],
         }
     }
 
@@ -138,6 +154,7 @@ impl Level {
     }
 
     /// The four texels and 8-bit weights of a bilinear footprint.
+    #[inline]
     fn footprint(&self, uv: [f32; 2], s: &Sampler) -> ([(usize, usize); 4], f32, f32) {
         let x = scaled(uv[0], self.width) - 0.5;
         let y = scaled(uv[1], self.height) - 0.5;
@@ -298,18 +315,70 @@ impl Texture {
         }
         let uv = [stpq[0] / q, stpq[1] / q];
         let reference = (stpq[2] / q).clamp(0.0, 1.0);
-        let func = s.compare.unwrap_or(CompareFunc::LessEqual);
         let base = &self.levels[0];
-        let pass = |i: usize, j: usize| if func.test(reference, base.red(i, j)) { 1.0 } else { 0.0 };
+        // One comparison per texel, chosen once per lookup rather than once per texel.
+        match s.compare.unwrap_or(CompareFunc::LessEqual) {
+            CompareFunc::LessEqual => base.shadow(s, uv, |d| reference <= d),
+            CompareFunc::Less => base.shadow(s, uv, |d| reference < d),
+            CompareFunc::Greater => base.shadow(s, uv, |d| reference > d),
+            CompareFunc::GreaterEqual => base.shadow(s, uv, |d| reference >= d),
+            CompareFunc::Equal => base.shadow(s, uv, |d| reference == d),
+            CompareFunc::NotEqual => base.shadow(s, uv, |d| reference != d),
+            CompareFunc::Always => 1.0,
+            CompareFunc::Never => 0.0,
+        }
+    }
+
+    /// The depth attachment of `fb` as an R32F texture without mipmaps, sampled in place (the
+    /// storage moves, nothing is copied): GL's depth texture attached to an FBO.
+    pub fn from_depth_attachment(fb: Framebuffer) -> Result<Texture, String> {
+        if !fb.attachments.depth {
+            return Err("the framebuffer has no depth attachment to sample".into());
+        }
+        let base = Level {
+            width: fb.width,
+            height: fb.height,
+            data: Texels::RedTiled { data: fb.depth, tiles_x: fb.tiles_x },
+        };
+        Ok(Texture { format: Format::R32F, levels: vec![base] })
+    }
+
+    /// The inverse of `from_depth_attachment`: the storage back as a depth-only framebuffer
+    /// (its contents are the texture's), so a pass can render into it again without
+    /// allocating. None for textures of any other origin.
+    pub fn into_depth_attachment(self) -> Option<Framebuffer> {
+        let base = self.levels.into_iter().next()?;
+        match base.data {
+            Texels::RedTiled { data, tiles_x } => Some(Framebuffer {
+                width: base.width,
+                height: base.height,
+                tiles_x,
+                tiles_y: base.height.div_ceil(TILE),
+                color: vec![],
+                depth: data,
+                stencil: vec![],
+                attachments: Attachments::DEPTH,
+            }),
+            _ => None,
+        }
+    }
+}
+
+impl Level {
+    /// Depth comparison at `uv` (level 0, `pass` the comparison against a stored depth):
+    /// NEAREST gives 0 or 1, LINEAR the bilinear weights of the four results (PCF).
+    #[inline]
+    fn shadow(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
+        let v = |i: usize, j: usize| if pass(self.red(i, j)) { 1.0f32 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
-                let i = wrap_index(floor_i64(scaled(uv[0], base.width)), base.width, s.wrap_s);
-                let j = wrap_index(floor_i64(scaled(uv[1], base.height)), base.height, s.wrap_t);
-                pass(i, j)
+                let i = wrap_index(floor_i64(scaled(uv[0], self.width)), self.width, s.wrap_s);
+                let j = wrap_index(floor_i64(scaled(uv[1], self.height)), self.height, s.wrap_t);
+                v(i, j)
             }
             _ => {
-                let (t, a, b) = base.footprint(uv, s);
-                let c = t.map(|(i, j)| pass(i, j));
+                let (t, a, b) = self.footprint(uv, s);
+                let c = t.map(|(i, j)| v(i, j));
                 let bottom = c[0] * (1.0 - a) + c[1] * a;
                 let top = c[2] * (1.0 - a) + c[3] * a;
                 bottom * (1.0 - b) + top * b
@@ -408,6 +477,38 @@ mod tests {
         // At s = 0.6: x = 0.7 → α = ⌊0.7·256⌋/256 = 179/256 of the lit texel.
         assert_eq!(t.shadow_proj(&l, [0.6, 0.5, 0.5, 1.0]), 179.0 / 256.0);
         assert_eq!(t.shadow_proj(&l, [0.6, 0.5, 0.5, 0.0]), 1.0);
+    }
+
+    #[test]
+    fn depth_attachment_samples_as_its_read_back() {
+        // 130×70 spans partial tiles on both axes: every lookup of the in-place (tiled) texture
+        // must equal the same lookup on the linear read-back.
+        let (w, h) = (130, 70);
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let i = fb.index(x, y);
+                fb.depth[i] = ((x * 7 + y * 13) % 97) as f32 / 97.0;
+            }
+        }
+        let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
+        let tiled = Texture::from_depth_attachment(fb).unwrap();
+        for filter in [Filter::Nearest, Filter::Linear] {
+            let s = Sampler::shadow(filter);
+            for k in 0..2000 {
+                let (u, v, r) = ((k % 53) as f32 / 50.0 - 0.02, (k % 47) as f32 / 44.0 - 0.03, (k % 11) as f32 / 10.0);
+                assert_eq!(linear.shadow_proj(&s, [u, v, r, 1.0]), tiled.shadow_proj(&s, [u, v, r, 1.0]), "{k}");
+            }
+        }
+        assert_eq!(
+            linear.sample_lod(&Sampler::LINEAR_REPEAT, [0.3, 0.6], 0.0),
+            tiled.sample_lod(&Sampler::LINEAR_REPEAT, [0.3, 0.6], 0.0)
+        );
+        let back = tiled.into_depth_attachment().unwrap();
+        assert_eq!((back.width, back.height, back.tiles_x, back.tiles_y), (w, h, 3, 2));
+        assert_eq!(back.depth_at(129, 69), ((129 * 7 + 69 * 13) % 97) as f32 / 97.0);
+        assert!(linear.into_depth_attachment().is_none());
+        assert!(Texture::from_depth_attachment(Framebuffer::new(4, 4, Attachments::STENCIL).unwrap()).is_err());
     }
 
     #[test]

@@ -67,6 +67,28 @@ pub struct ObjectInputs {
 /// are the objects with `casts_shadow`), then the main pass with the paper's shaders. Returns the
 /// frame and the (shadow, main) times in ms. Both the renderer and a re-loaded bundle call this.
 pub fn draw_hybrid(inputs: &FrameInputs, objects: &[(ObjectInputs, &DrawObject)]) -> (Framebuffer, Option<f64>, f64) {
+    let mut scratch = FrameTargets::default();
+    let (shadow_ms, main_ms) = draw_hybrid_into(inputs, objects, &mut scratch);
+    (scratch.image.take().expect("drawn"), shadow_ms, main_ms)
+}
+
+/// The render targets of a frame, kept between frames so that a sequence allocates (and
+/// page-faults) its 2048² shadow map and its image once. Every pass clears what it reuses, so
+/// a frame's bytes do not depend on the frame before it.
+#[derive(Default)]
+pub struct FrameTargets {
+    /// The last frame's image (COLOR_DEPTH, the frame's size).
+    pub image: Option<Framebuffer>,
+    shadow: Option<Framebuffer>,
+}
+
+/// `draw_hybrid` into `targets.image`, reusing its storage; returns the shadow and main
+/// pass times.
+pub fn draw_hybrid_into(
+    inputs: &FrameInputs,
+    objects: &[(ObjectInputs, &DrawObject)],
+    targets: &mut FrameTargets,
+) -> (Option<f64>, f64) {
     let t1 = Instant::now();
     let shadow = inputs.shadow.as_ref().map(|s| {
         let casters: Vec<(&[HybridVertex], &[u32])> =
@@ -78,12 +100,18 @@ pub fn draw_hybrid(inputs: &FrameInputs, objects: &[(ObjectInputs, &DrawObject)]
             offset_units: s.offset_units,
             pcf: s.pcf,
         };
-        (shadow::render(&casters, vp, &spec), s.pcf)
+        (shadow::render_into(&casters, vp, &spec, targets.shadow.take()), s.pcf)
     });
     let shadow_ms = shadow.as_ref().map(|_| t1.elapsed().as_secs_f64() * 1e3);
     let t2 = Instant::now();
     let (w, h) = (inputs.width, inputs.height);
-    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated");
+    let mut fb = match targets.image.take() {
+        Some(mut fb) if fb.width == w && fb.height == h && fb.attachments == Attachments::COLOR_DEPTH => {
+            fb.clear_depth(1.0);
+            fb
+        }
+        _ => Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated"),
+    };
     let bg = inputs.background;
     fb.clear_color([bg[0], bg[1], bg[2], 1.0]);
     let view = DMat4::from_cols_array(&inputs.view) * DMat4::from_cols_array(&inputs.model);
@@ -118,7 +146,10 @@ pub fn draw_hybrid(inputs: &FrameInputs, objects: &[(ObjectInputs, &DrawObject)]
         raster::draw(&mut fb, &st, &vs, &fs, &obj.vertices, &obj.indices, Topology::Triangles, Exec::Parallel)
             .expect("indices validated");
     }
-    (fb, shadow_ms, t2.elapsed().as_secs_f64() * 1e3)
+    let main_ms = t2.elapsed().as_secs_f64() * 1e3;
+    targets.image = Some(fb);
+    targets.shadow = shadow.and_then(|(s, _)| s.into_target());
+    (shadow_ms, main_ms)
 }
 
 /// The renderer's copy of an object: vertices with their transfer, and its texture.
@@ -364,6 +395,14 @@ impl<'a> Renderer<'a> {
 
     /// One frame in the given mode; the stages a mode leaves out do not run.
     pub fn render_mode(&self, frame: usize, mode: Mode) -> (Framebuffer, FrameTimes) {
+        let mut targets = FrameTargets::default();
+        let t = self.render_mode_into(frame, mode, &mut targets);
+        (targets.image.take().expect("drawn"), t)
+    }
+
+    /// The same into `targets` (the image lands in `targets.image`), reusing the previous
+    /// frame's targets: what an animation loop calls.
+    pub fn render_mode_into(&self, frame: usize, mode: Mode, targets: &mut FrameTargets) -> FrameTimes {
         use super::fixed_function::{FixedFs, FixedLight, FixedMaterial, FixedVs, FlatFs};
         let t0 = Instant::now();
         let scene = self.scene;
@@ -374,8 +413,8 @@ impl<'a> Renderer<'a> {
             let light_ms = t0.elapsed().as_secs_f64() * 1e3;
             let objs = self.object_inputs(mode != Mode::ShlOnly);
             let pairs: Vec<(ObjectInputs, &DrawObject)> = objs.into_iter().zip(&self.objects).collect();
-            let (fb, shadow_ms, main_ms) = draw_hybrid(&inputs, &pairs);
-            return (fb, FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 });
+            let (shadow_ms, main_ms) = draw_hybrid_into(&inputs, &pairs, targets);
+            return FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 };
         }
         let dir = self.light.direction(frame);
         let color = scene.light.color;
@@ -415,6 +454,7 @@ impl<'a> Renderer<'a> {
             r.expect("mesh indices are validated");
         }
         let main_ms = t2.elapsed().as_secs_f64() * 1e3;
-        (fb, FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 })
+        targets.image = Some(fb);
+        FrameTimes { light_ms, shadow_ms, main_ms, total_ms: t0.elapsed().as_secs_f64() * 1e3 }
     }
 }

@@ -22,6 +22,13 @@ pub struct ShadowMap {
     pub bias: DMat4,
 }
 
+impl ShadowMap {
+    /// The map's storage as a depth target for the next frame's pass.
+    pub fn into_target(self) -> Option<Framebuffer> {
+        self.texture.into_depth_attachment()
+    }
+}
+
 /// Depth-only: the main pass's vertices, transformed by the light's view-projection.
 pub struct LightVs {
     pub mvp: DMat4,
@@ -59,8 +66,26 @@ pub fn light_matrices(bounds: (DVec3, DVec3), dir: DVec3) -> (DMat4, DMat4) {
 /// The shadow pass: `casters` are the casting objects' vertices and indices; `light_vp` the
 /// light's projection · view.
 pub fn render(casters: &[(&[HybridVertex], &[u32])], light_vp: DMat4, spec: &ShadowSpec) -> ShadowMap {
+    render_into(casters, light_vp, spec, None)
+}
+
+/// The same, rendering into `reuse` (a previous frame's map, from `ShadowMap::into_target`)
+/// when it has the right size: the depth is cleared, so the result is the same as into a new
+/// target, without a 16 MB allocation and its page faults every frame.
+pub fn render_into(
+    casters: &[(&[HybridVertex], &[u32])],
+    light_vp: DMat4,
+    spec: &ShadowSpec,
+    reuse: Option<Framebuffer>,
+) -> ShadowMap {
     let n = spec.size;
-    let mut fb = Framebuffer::new(n, n, Attachments::DEPTH).expect("shadow size validated by the scene");
+    let mut fb = match reuse {
+        Some(mut fb) if fb.width == n && fb.height == n && fb.attachments == Attachments::DEPTH => {
+            fb.clear_depth(1.0);
+            fb
+        }
+        _ => Framebuffer::new(n, n, Attachments::DEPTH).expect("shadow size validated by the scene"),
+    };
     let mut st = RasterState::new(n, n).with_depth(CompareFunc::Less, true);
     st.polygon_offset = Some(PolygonOffset { factor: spec.offset_factor, units: spec.offset_units });
     let vs = LightVs { mvp: light_vp };
@@ -68,7 +93,8 @@ pub fn render(casters: &[(&[HybridVertex], &[u32])], light_vp: DMat4, spec: &Sha
         raster::draw(&mut fb, &st, &vs, &NoColor, verts, idx, Topology::Triangles, Exec::Parallel)
             .expect("mesh indices are validated");
     }
-    let texture = Texture::r32f_owned(n, n, fb.read_depth(), false).expect("square texture of a valid size");
+    // The depth attachment is sampled where it was rendered (no read-back).
+    let texture = Texture::from_depth_attachment(fb).expect("a depth target");
     let bias = DMat4::from_translation(DVec3::splat(0.5)) * DMat4::from_scale(DVec3::splat(0.5));
     ShadowMap { texture, light_vp, bias }
 }
