@@ -142,6 +142,11 @@ fn depth_rows<const V: usize>(
     write: bool,
     test: impl Fn(f32, f32) -> bool,
 ) {
+    // Without depth writes (and no stencil, which takes the other path) a depth-only
+    // fragment changes nothing.
+    if !write {
+        return;
+    }
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     let z = &tri.z;
     for y in y0..y1 {
@@ -149,20 +154,20 @@ fn depth_rows<const V: usize>(
         if lo >= hi {
             continue;
         }
-        // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), so stepping rx by 1.0
-        // gives the same values as computing it per pixel; max/min map NaN to 0 as `depth_at`.
+        // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), and so is adding a
+        // whole k < 2^31 to it: rx below is the value `depth_at` computes for pixel lo + k.
+        // The loop is written branch-free (a select, not a conditional store) over an integer
+        // counter, so that it vectorises; max/min map NaN to 0 as `depth_at` does.
         let dyry = z.dy * (y as f64 + 0.5 - oy);
         let start = r.local(lo, y);
         let row = &mut depth[start..start + (hi - lo) as usize];
-        let mut rx = lo as f64 + 0.5 - ox;
-        for d in row.iter_mut() {
+        let rx0 = lo as f64 + 0.5 - ox;
+        for (k, d) in row.iter_mut().enumerate() {
+            let rx = rx0 + (k as i32) as f64;
             let v = z.c + z.dx * rx + dyry;
             #[allow(clippy::manual_clamp)] // clamp would keep NaN; max/min map it to 0
             let zf = v.max(0.0).min(1.0) as f32;
-            if test(zf, *d) && write {
-                *d = zf;
-            }
-            rx += 1.0;
+            *d = if test(zf, *d) { zf } else { *d };
         }
     }
 }

@@ -168,7 +168,12 @@ impl Level {
 
     fn linear(&self, uv: [f32; 2], s: &Sampler) -> [f32; 4] {
         let (t, a, b) = self.footprint(uv, s);
-        let c = t.map(|(i, j)| self.texel(i, j));
+        let c = [
+            self.texel(t[0].0, t[0].1),
+            self.texel(t[1].0, t[1].1),
+            self.texel(t[2].0, t[2].1),
+            self.texel(t[3].0, t[3].1),
+        ];
         let mut out = [0.0; 4];
         for k in 0..4 {
             let bottom = c[0][k] * (1.0 - a) + c[1][k] * a;
@@ -367,8 +372,64 @@ impl Texture {
 impl Level {
     /// Depth comparison at `uv` (level 0, `pass` the comparison against a stored depth):
     /// NEAREST gives 0 or 1, LINEAR the bilinear weights of the four results (PCF).
+    ///
+    /// Written out for speed (it runs once per shadowed fragment): the same operations as
+    /// `nearest` and `footprint` + `linear`, in the same order, so the same results; the
+    /// texel address splits into a row part and a column part, computed once for the two
+    /// rows and the two columns of the footprint.
     #[inline]
     fn shadow(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
+        match &self.data {
+            Texels::Red(t) => self.shadow_in(t, |j| j * self.width, |i| i, s, uv, pass),
+            Texels::RedTiled { data, tiles_x } => self.shadow_in(
+                data,
+                |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
+                |i| (i / TILE) * TILE_PIXELS + i % TILE,
+                s,
+                uv,
+                pass,
+            ),
+            Texels::Rgba(_) => self.shadow_rgba(s, uv, pass),
+        }
+    }
+
+    /// `shadow` on single-channel storage where texel (i, j) is `data[row(j) + col(i)]`.
+    #[inline(always)]
+    fn shadow_in(
+        &self,
+        data: &[f32],
+        row: impl Fn(usize) -> usize,
+        col: impl Fn(usize) -> usize,
+        s: &Sampler,
+        uv: [f32; 2],
+        pass: impl Fn(f32) -> bool,
+    ) -> f32 {
+        let (w, h) = (self.width, self.height);
+        let v = |r: usize, c: usize| if pass(data[r + c]) { 1.0f32 } else { 0.0 };
+        match s.mag {
+            Filter::Nearest => {
+                let i = wrap_index(floor_i64(scaled(uv[0], w)), w, s.wrap_s);
+                let j = wrap_index(floor_i64(scaled(uv[1], h)), h, s.wrap_t);
+                v(row(j), col(i))
+            }
+            _ => {
+                let x = scaled(uv[0], w) - 0.5;
+                let y = scaled(uv[1], h) - 0.5;
+                let (i0, j0) = (floor_i64(x), floor_i64(y));
+                let a = quantize_weight((x - i0 as f64) as f32);
+                let b = quantize_weight((y - j0 as f64) as f32);
+                let (c0, c1) = (col(wrap_index(i0, w, s.wrap_s)), col(wrap_index(i0 + 1, w, s.wrap_s)));
+                let (r0, r1) = (row(wrap_index(j0, h, s.wrap_t)), row(wrap_index(j0 + 1, h, s.wrap_t)));
+                let bottom = v(r0, c0) * (1.0 - a) + v(r0, c1) * a;
+                let top = v(r1, c0) * (1.0 - a) + v(r1, c1) * a;
+                bottom * (1.0 - b) + top * b
+            }
+        }
+    }
+
+    /// The shadow comparison on an RGBA texture's red channel (rare: depth lives in R32F).
+    #[cold]
+    fn shadow_rgba(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
         let v = |i: usize, j: usize| if pass(self.red(i, j)) { 1.0f32 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
@@ -378,9 +439,8 @@ impl Level {
             }
             _ => {
                 let (t, a, b) = self.footprint(uv, s);
-                let c = t.map(|(i, j)| v(i, j));
-                let bottom = c[0] * (1.0 - a) + c[1] * a;
-                let top = c[2] * (1.0 - a) + c[3] * a;
+                let bottom = v(t[0].0, t[0].1) * (1.0 - a) + v(t[1].0, t[1].1) * a;
+                let top = v(t[2].0, t[2].1) * (1.0 - a) + v(t[3].0, t[3].1) * a;
                 bottom * (1.0 - b) + top * b
             }
         }
