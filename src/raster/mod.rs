@@ -27,7 +27,7 @@ use clip::{ClipVert, clip_line, clip_triangle, outcode};
 use line::Line;
 use scan::TileRect;
 use setup::{Tri, WinVert, area2, is_culled, setup_triangle, to_window};
-pub use shader::{Fragment, FragmentShader, NoColor, VertexShader, VsOut};
+pub use shader::{Fragment, FragmentShader, NoColor, Quad, VertexShader, VsOut};
 pub use state::{
     CompareFunc, CullFace, FrontFace, PolygonMode, PolygonOffset, RasterState, Rect, StencilFace, StencilOp, Viewport,
 };
@@ -166,7 +166,8 @@ fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
     for k in 0..V {
         var[k] = o.varyings[k] as f64;
     }
-    ClipVert { pos: o.position.map(|c| c as f64), var }
+    let p = o.position;
+    ClipVert { pos: [p[0] as f64, p[1] as f64, p[2] as f64, p[3] as f64], var }
 }
 
 /// The pixel rectangle fragments may land in: the target ∩ the scissor box.

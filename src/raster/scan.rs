@@ -9,7 +9,7 @@
 
 use super::fragment::write_color;
 use super::setup::{Plane, Tri};
-use super::shader::{Fragment, FragmentShader};
+use super::shader::{FragmentShader, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
 
@@ -46,19 +46,6 @@ impl TileRect {
     pub fn local(&self, x: i64, y: i64) -> usize {
         ((y - self.y0) as usize) * TILE + (x - self.x0) as usize
     }
-}
-
-/// Interpolates all varyings at one pixel: GL/Vulkan's f = Σ(a_i f_i/w_i) / Σ(a_i/w_i), as the
-/// ratio of the two planes; flat varyings come from the provoking vertex.
-#[inline]
-fn varyings_at<const V: usize>(tri: &Tri<V>, flat_mask: u64, rx: f64, ry: f64) -> [f32; V] {
-    let iw = tri.inv_w.at(rx, ry);
-    let w = 1.0 / iw;
-    let mut out = [0.0f32; V];
-    for k in 0..V {
-        out[k] = if flat_mask & (1 << k) != 0 { tri.flat[k] } else { (tri.var_w[k].at(rx, ry) * w) as f32 };
-    }
-    out
 }
 
 pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
@@ -172,6 +159,16 @@ fn depth_rows<const V: usize>(
     }
 }
 
+/// A plane at the four lane centres of the quad whose lower-left pixel centre is offset
+/// (rx[0], ry[0]) from the origin: each lane gets exactly `Plane::at`'s c + dx·rx + dy·ry (the
+/// c + dx·rx shared by the lanes of a column is the same partial sum), in lane arrays the
+/// compiler can vectorise.
+#[inline(always)]
+fn at4(p: &Plane, rx: [f64; 2], ry: [f64; 2]) -> [f64; 4] {
+    let (a, b) = (p.c + p.dx * rx[0], p.c + p.dx * rx[1]);
+    [a + p.dy * ry[0], b + p.dy * ry[0], a + p.dy * ry[1], b + p.dy * ry[1]]
+}
+
 #[inline]
 fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
@@ -184,22 +181,19 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     yq: i64,
     spans: &[(i64, i64); 2],
 ) {
-    let lanes = [(xq, yq), (xq + 1, yq), (xq, yq + 1), (xq + 1, yq + 1)];
-    let mut covered = [false; 4];
-    for (l, &(x, _)) in lanes.iter().enumerate() {
-        let s = spans[l >> 1];
-        covered[l] = x >= s.0 && x < s.1;
-    }
+    let inside = |x: i64, s: (i64, i64)| x >= s.0 && x < s.1;
+    let covered = [inside(xq, spans[0]), inside(xq + 1, spans[0]), inside(xq, spans[1]), inside(xq + 1, spans[1])];
     if !covered.iter().any(|&c| c) {
         return;
     }
+    let lanes = [(xq, yq), (xq + 1, yq), (xq, yq + 1), (xq + 1, yq + 1)];
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
-    let mut z = [0f32; 4];
-    for l in 0..4 {
-        if covered[l] {
-            z[l] = depth_at(&tri.z, lanes[l].0 as f64 + 0.5 - ox, lanes[l].1 as f64 + 0.5 - oy);
-        }
-    }
+    let rx = [xq as f64 + 0.5 - ox, (xq + 1) as f64 + 0.5 - ox];
+    let ry = [yq as f64 + 0.5 - oy, (yq + 1) as f64 + 0.5 - oy];
+    // `depth_at` for every lane (helpers' values are never used).
+    let zp = at4(&tri.z, rx, ry);
+    let zf = |v: f64| (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32;
+    let z = [zf(zp[0]), zf(zp[1]), zf(zp[2]), zf(zp[3])];
     let mut alive = covered;
     if !FS::DISCARDS {
         for l in 0..4 {
@@ -212,27 +206,42 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             return;
         }
     }
+    // GL/Vulkan's f = Σ(a_i f_i/w_i) / Σ(a_i/w_i), as the ratio of the two planes, for every
+    // lane (helpers too: they feed the derivatives); flat varyings from the provoking vertex.
+    let inv_w = at4(&tri.inv_w, rx, ry);
+    let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
     let mut quad = [[0f32; V]; 4];
-    let mut inv_w = [0f64; 4];
-    for l in 0..4 {
-        let (rx, ry) = (lanes[l].0 as f64 + 0.5 - ox, lanes[l].1 as f64 + 0.5 - oy);
-        quad[l] = varyings_at(tri, flat_mask, rx, ry);
-        inv_w[l] = tri.inv_w.at(rx, ry);
+    for k in 0..V {
+        if flat_mask & (1 << k) != 0 {
+            for q in &mut quad {
+                q[k] = tri.flat[k];
+            }
+        } else {
+            let v = at4(&tri.var_w[k], rx, ry);
+            for l in 0..4 {
+                quad[l][k] = (v[l] * w[l]) as f32;
+            }
+        }
     }
+    let q = Quad {
+        frag_coord: [
+            [lanes[0].0 as f32 + 0.5, lanes[0].1 as f32 + 0.5, z[0], inv_w[0] as f32],
+            [lanes[1].0 as f32 + 0.5, lanes[1].1 as f32 + 0.5, z[1], inv_w[1] as f32],
+            [lanes[2].0 as f32 + 0.5, lanes[2].1 as f32 + 0.5, z[2], inv_w[2] as f32],
+            [lanes[3].0 as f32 + 0.5, lanes[3].1 as f32 + 0.5, z[3], inv_w[3] as f32],
+        ],
+        front_facing: tri.front,
+        varyings: &quad,
+    };
+    // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
+    // what shading each lane just before its own test gives.
+    let colors = fs.shade_quad(&q, alive);
     for l in 0..4 {
         if !alive[l] {
             continue;
         }
-        let (x, y) = lanes[l];
-        let frag = Fragment {
-            frag_coord: [x as f32 + 0.5, y as f32 + 0.5, z[l], inv_w[l] as f32],
-            front_facing: tri.front,
-            varyings: quad[l],
-            quad: &quad,
-            lane: l,
-        };
-        let Some(c) = fs.shade(&frag) else { continue };
-        let i = r.local(x, y);
+        let Some(c) = colors[l] else { continue };
+        let i = r.local(lanes[l].0, lanes[l].1);
         if FS::DISCARDS && !tile.depth_stencil(i, state, tri.front, z[l]) {
             continue;
         }

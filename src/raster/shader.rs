@@ -70,12 +70,51 @@ impl<const V: usize> Fragment<'_, V> {
     }
 }
 
+/// The four fragments of a 2×2 quad, lanes in `Fragment::quad`'s order.
+#[derive(Clone, Copy, Debug)]
+pub struct Quad<'a, const V: usize> {
+    /// gl_FragCoord of each lane.
+    pub frag_coord: [[f32; 4]; 4],
+    pub front_facing: bool,
+    pub varyings: &'a [[f32; V]; 4],
+}
+
+impl<'a, const V: usize> Quad<'a, V> {
+    /// Lane l as the `Fragment` that `FragmentShader::shade` takes.
+    #[inline]
+    pub fn fragment(&self, l: usize) -> Fragment<'a, V> {
+        Fragment {
+            frag_coord: self.frag_coord[l],
+            front_facing: self.front_facing,
+            varyings: self.varyings[l],
+            quad: self.varyings,
+            lane: l,
+        }
+    }
+}
+
 pub trait FragmentShader<const V: usize>: Sync {
     /// Whether `shade` may return `None` (GLSL `discard`). A shader that never discards gets
     /// early depth and stencil tests; the results are identical either way (docs/raster.md).
     const DISCARDS: bool = false;
     /// The fragment's colour, or `None` to discard it.
     fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
+
+    /// The lanes of a quad at once: for every lane with `alive[l]`, exactly what `shade`
+    /// returns for `quad.fragment(l)` (the other lanes' results are ignored). The default
+    /// calls `shade` lane by lane; a shader may override it to compute in lane arrays, the
+    /// SIMD shape GPUs shade in — the same operations in the same order per lane, so the same
+    /// bits (tests compare the two).
+    #[inline]
+    fn shade_quad(&self, quad: &Quad<V>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        let mut out = [None; 4];
+        for l in 0..4 {
+            if alive[l] {
+                out[l] = self.shade(&quad.fragment(l));
+            }
+        }
+        out
+    }
 }
 
 /// A fragment shader for targets without colour: never invoked when it cannot discard.

@@ -177,6 +177,73 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
             [v[12], v[13], v[14]],
         ))
     }
+
+    fn shade_quad(&self, quad: &crate::raster::Quad<VARYINGS>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        if self.texture.is_some() {
+            // Textured objects (the bookshelf) take the per-lane path.
+            let mut out = [None; 4];
+            for l in 0..4 {
+                if alive[l] {
+                    out[l] = self.shade(&quad.fragment(l));
+                }
+            }
+            return out;
+        }
+        let v = quad.varyings;
+        let lookup = self.shadow_map.as_ref().map(|(t, s)| {
+            lanes(|q| if alive[q] { t.shadow_proj(s, [v[q][2], v[q][3], v[q][4], v[q][5]]) } else { 1.0 })
+        });
+        let c = self.fig9_quad(lookup, v);
+        [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
+    }
+}
+
+/// Four lanes of f32, one per fragment of a quad.
+type L4 = [f32; 4];
+
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f32) -> L4 {
+    [f(0), f(1), f(2), f(3)]
+}
+
+impl HybridFs<'_> {
+    /// `fig9` for the four lanes of a quad, in lane arrays: per lane the same operations in the
+    /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
+    /// its two branches as selects.
+    #[inline(always)]
+    fn fig9_quad(&self, lookup: Option<L4>, v: &[[f32; VARYINGS]; 4]) -> [[f32; 4]; 4] {
+        let l = self.light_eye;
+        let i = [-l[0], -l[1], -l[2]];
+        let n = [lanes(|q| v[q][9]), lanes(|q| v[q][10]), lanes(|q| v[q][11])];
+        let e = [lanes(|q| v[q][6]), lanes(|q| v[q][7]), lanes(|q| v[q][8])];
+        // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
+        let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
+        let r = [lanes(|q| i[0] - d[q] * n[0][q]), lanes(|q| i[1] - d[q] * n[1][q]), lanes(|q| i[2] - d[q] * n[2][q])];
+        let len = lanes(|q| (r[0][q] * r[0][q] + r[1][q] * r[1][q] + r[2][q] * r[2][q]).sqrt());
+        let unit = |k: usize| lanes(|q| if len[q] > 0.0 { r[k][q] / len[q] } else { r[k][q] });
+        let rn = [unit(0), unit(1), unit(2)];
+        let shadow = match lookup {
+            Some(s) => lanes(|q| s[q] * 0.4),
+            None => [0.4; 4],
+        };
+        let ms = self.material_specular;
+        let spec_on = self.calc_specular && ms[0] > 0.1;
+        let p = lanes(|q| {
+            let c = e[0][q] * rn[0][q] + e[1][q] * rn[1][q] + e[2][q] * rn[2][q];
+            crate::math::powi_f32(c.max(0.0), 64)
+        });
+        let ls = self.light_specular;
+        let mut out = [[0f32; 4]; 4];
+        for q in 0..4 {
+            let lit = spec_on && shadow[q] == 0.4;
+            for k in 0..3 {
+                let spec = if lit { p[q] * ms[k] } else { 0.0 };
+                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + v[q][12 + k]);
+            }
+            out[q][3] = 1.0;
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -184,6 +251,71 @@ mod tests {
     use super::*;
 
     const UP: [f32; 3] = [0.0, 0.0, 1.0];
+
+    #[test]
+    fn quad_shading_matches_the_scalar_shader() {
+        use crate::raster::texture::Filter;
+        use crate::raster::{FragmentShader, Quad};
+        let depth: Vec<f32> = (0..64 * 64).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
+        let map = Texture::r32f(64, 64, &depth, false).unwrap();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        };
+        let mut checked = 0;
+        for case in 0..4000 {
+            let shadow_map = match case % 3 {
+                0 => None,
+                1 => Some((&map, Sampler::shadow(Filter::Linear))),
+                _ => Some((&map, Sampler::shadow(Filter::Nearest))),
+            };
+            let l = normalize3([rnd(), rnd(), rnd()]);
+            let fs = HybridFs {
+                texture: None,
+                shadow_map,
+                calc_specular: case % 5 != 0,
+                material_specular: [0.05 + (rnd() + 1.0) * 0.3, 0.5, 0.25],
+                light_specular: [1.0, rnd(), 0.5],
+                light_eye: l,
+            };
+            let mut v = [[0f32; VARYINGS]; 4];
+            for lane in &mut v {
+                for (k, x) in lane.iter_mut().enumerate() {
+                    *x = rnd();
+                    if (2..4).contains(&k) {
+                        *x = *x * 0.7 + 0.5;
+                    }
+                }
+                lane[5] = 1.0;
+                // Some normals along the mirror direction (specular at its peak), one zero.
+                if case % 7 == 0 {
+                    lane[9..12].copy_from_slice(&[0.0; 3]);
+                } else if case % 11 == 0 {
+                    lane[9..12].copy_from_slice(&l);
+                    lane[6..9].copy_from_slice(&l);
+                }
+            }
+            let alive = [case % 2 == 0, true, case % 3 != 1, case % 4 != 3];
+            let q = Quad { frag_coord: [[0.5; 4]; 4], front_facing: true, varyings: &v };
+            let got = fs.shade_quad(&q, alive);
+            for lane in 0..4 {
+                if alive[lane] {
+                    let want = fs.shade(&q.fragment(lane)).unwrap();
+                    let g = got[lane].unwrap();
+                    assert_eq!(
+                        g.map(f32::to_bits),
+                        want.map(f32::to_bits),
+                        "case {case} lane {lane}: {g:?} vs {want:?}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000);
+    }
 
     #[test]
     fn lit_pixel_without_specular_is_the_vertex_colour() {
