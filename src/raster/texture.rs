@@ -113,6 +113,13 @@ fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
     }
 }
 
+/// ⌊x⌋ for x in [−2, 2^24], the range `pcf4` clamps to.
+#[inline(always)]
+fn floor_i32(x: f64) -> i32 {
+    let i = x as i32;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
 /// Texel (i, j)'s place in a framebuffer's tile-major storage (target.rs).
 #[inline(always)]
 fn tiled_index(i: usize, j: usize, tiles_x: usize) -> usize {
@@ -334,6 +341,36 @@ impl Texture {
         }
     }
 
+    /// shadow2DProj for the four lanes of a quad (`alive` marks the lanes whose result is
+    /// used): per lane exactly `shadow_proj`'s result. The shadow sampler every renderer uses —
+    /// LINEAR (PCF), CLAMP_TO_EDGE, LEQUAL on an R32F texture — runs in lane arrays; any other
+    /// sampler goes lane by lane.
+    pub fn shadow_proj4(&self, s: &Sampler, stpq: [[f32; 4]; 4], alive: [bool; 4]) -> [f32; 4] {
+        let base = &self.levels[0];
+        let fast = s.mag != Filter::Nearest
+            && s.wrap_s == Wrap::ClampToEdge
+            && s.wrap_t == Wrap::ClampToEdge
+            && matches!(s.compare, None | Some(CompareFunc::LessEqual));
+        match (&base.data, fast) {
+            (Texels::Red(t), true) => base.pcf4(t, |j| j * base.width, |i| i, stpq),
+            (Texels::RedTiled { data, tiles_x }, true) => base.pcf4(
+                data,
+                |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
+                |i| (i / TILE) * TILE_PIXELS + i % TILE,
+                stpq,
+            ),
+            _ => {
+                let mut out = [1.0; 4];
+                for l in 0..4 {
+                    if alive[l] {
+                        out[l] = self.shadow_proj(s, stpq[l]);
+                    }
+                }
+                out
+            }
+        }
+    }
+
     /// The depth attachment of `fb` as an R32F texture without mipmaps, sampled in place (the
     /// storage moves, nothing is copied): GL's depth texture attached to an FBO.
     pub fn from_depth_attachment(fb: Framebuffer) -> Result<Texture, String> {
@@ -425,6 +462,54 @@ impl Level {
                 bottom * (1.0 - b) + top * b
             }
         }
+    }
+
+    /// PCF with LEQUAL and CLAMP_TO_EDGE for four lanes, texel (i, j) at `data[row(j) +
+    /// col(i)]`. Per lane the operations of `shadow_proj` → `shadow_in`, with two changes that
+    /// cannot change a result: the texel coordinate is clamped to [−2, size] before its floor
+    /// (beyond, both clamped indices are already the edge's, and a bilinear blend of two equal
+    /// 0-or-1 values is that value whatever its weight), so the floor fits an i32; and lanes
+    /// with q = 0 or a non-finite coordinate are computed on sanitised values and then replaced
+    /// by shadow_proj's 1.
+    #[inline(always)]
+    fn pcf4(
+        &self,
+        data: &[f32],
+        row: impl Fn(usize) -> usize,
+        col: impl Fn(usize) -> usize,
+        stpq: [[f32; 4]; 4],
+    ) -> [f32; 4] {
+        let (w, h) = (self.width, self.height);
+        let mut out = [0f32; 4];
+        let mut valid = [false; 4];
+        let (mut x, mut y, mut reference) = ([0f64; 4], [0f64; 4], [0f32; 4]);
+        for l in 0..4 {
+            let c = stpq[l];
+            let q = c[3];
+            valid[l] = q != 0.0 && c[0].is_finite() && c[1].is_finite() && c[2].is_finite() && q.is_finite();
+            reference[l] = (c[2] / q).clamp(0.0, 1.0);
+            let coord = |u: f32, n: usize| {
+                let v = u as f64 * n as f64;
+                (if v.is_nan() { 0.0 } else { v.clamp(-1.0e15, 1.0e15) } - 0.5).clamp(-2.0, n as f64)
+            };
+            x[l] = coord(c[0] / q, w);
+            y[l] = coord(c[1] / q, h);
+        }
+        for l in 0..4 {
+            let (i0, j0) = (floor_i32(x[l]), floor_i32(y[l]));
+            let a = quantize_weight((x[l] - i0 as f64) as f32);
+            let b = quantize_weight((y[l] - j0 as f64) as f32);
+            let ci = |i: i32, n: usize| i.clamp(0, n as i32 - 1) as usize;
+            let (c0, c1) = (col(ci(i0, w)), col(ci(i0 + 1, w)));
+            let (r0, r1) = (row(ci(j0, h)), row(ci(j0 + 1, h)));
+            let r = reference[l];
+            let v = |k: usize| if r <= data[k] { 1.0f32 } else { 0.0 };
+            let bottom = v(r0 + c0) * (1.0 - a) + v(r0 + c1) * a;
+            let top = v(r1 + c0) * (1.0 - a) + v(r1 + c1) * a;
+            let f = bottom * (1.0 - b) + top * b;
+            out[l] = if valid[l] { f } else { 1.0 };
+        }
+        out
     }
 
     /// The shadow comparison on an RGBA texture's red channel (rare: depth lives in R32F).
@@ -569,6 +654,59 @@ mod tests {
         assert_eq!(back.depth_at(129, 69), ((129 * 7 + 69 * 13) % 97) as f32 / 97.0);
         assert!(linear.into_depth_attachment().is_none());
         assert!(Texture::from_depth_attachment(Framebuffer::new(4, 4, Attachments::STENCIL).unwrap()).is_err());
+    }
+
+    #[test]
+    fn four_lane_shadow_lookups_match_one_lane_lookups() {
+        let (w, h) = (70, 130);
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let i = fb.index(x, y);
+                fb.depth[i] = ((x * 11 + y * 5) % 89) as f32 / 88.0;
+            }
+        }
+        let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
+        let tiled = Texture::from_depth_attachment(fb).unwrap();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let specials = [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / 70.0, 1.0 + 0.5 / 70.0];
+        let samplers = [
+            Sampler::shadow(Filter::Linear),
+            Sampler::shadow(Filter::Nearest),
+            Sampler { compare: Some(CompareFunc::Greater), ..Sampler::shadow(Filter::Linear) },
+            Sampler { wrap_s: Wrap::Repeat, ..Sampler::shadow(Filter::Linear) },
+        ];
+        for case in 0..20_000 {
+            let mut c = [[0f32; 4]; 4];
+            for lane in &mut c {
+                for (k, x) in lane.iter_mut().enumerate() {
+                    *x = if rnd() < 0.05 {
+                        specials[(rnd() * specials.len() as f32) as usize % specials.len()]
+                    } else if k == 3 {
+                        0.5 + rnd() * 1.5
+                    } else {
+                        rnd() * 1.4 - 0.2
+                    };
+                }
+            }
+            let alive = [true, case % 2 == 0, true, case % 3 == 0];
+            for t in [&linear, &tiled] {
+                let s = &samplers[case % samplers.len()];
+                let got = t.shadow_proj4(s, c, alive);
+                for l in 0..4 {
+                    if alive[l] {
+                        let want = t.shadow_proj(s, c[l]);
+                        assert_eq!(got[l].to_bits(), want.to_bits(), "case {case} lane {l}: {:?}", c[l]);
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -191,7 +191,8 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
         }
         let v = quad.varyings;
         let lookup = self.shadow_map.as_ref().map(|(t, s)| {
-            lanes(|q| if alive[q] { t.shadow_proj(s, [v[q][2], v[q][3], v[q][4], v[q][5]]) } else { 1.0 })
+            let c = |q: usize| [v[q][2], v[q][3], v[q][4], v[q][5]];
+            t.shadow_proj4(s, [c(0), c(1), c(2), c(3)], alive)
         });
         let c = self.fig9_quad(lookup, v);
         [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
