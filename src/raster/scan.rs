@@ -182,8 +182,13 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     spans: &[(i64, i64); 2],
 ) {
     let inside = |x: i64, s: (i64, i64)| x >= s.0 && x < s.1;
-    let covered = [inside(xq, spans[0]), inside(xq + 1, spans[0]), inside(xq, spans[1]), inside(xq + 1, spans[1])];
-    if !covered.iter().any(|&c| c) {
+    // Lane masks are bits of one integer, not [bool; 4]: four byte stores read back as one
+    // word stall store forwarding, which cost half of this function on small triangles.
+    let covered = inside(xq, spans[0]) as u32
+        | (inside(xq + 1, spans[0]) as u32) << 1
+        | (inside(xq, spans[1]) as u32) << 2
+        | (inside(xq + 1, spans[1]) as u32) << 3;
+    if covered == 0 {
         return;
     }
     let lanes = [(xq, yq), (xq + 1, yq), (xq, yq + 1), (xq + 1, yq + 1)];
@@ -197,12 +202,14 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let mut alive = covered;
     if !FS::DISCARDS {
         for l in 0..4 {
-            if alive[l] {
+            if alive & (1 << l) != 0 {
                 let i = r.local(lanes[l].0, lanes[l].1);
-                alive[l] = tile.depth_stencil(i, state, tri.front, z[l]);
+                if !tile.depth_stencil(i, state, tri.front, z[l]) {
+                    alive &= !(1 << l);
+                }
             }
         }
-        if !alive.iter().any(|&a| a) {
+        if alive == 0 {
             return;
         }
     }
@@ -235,9 +242,10 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     };
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.
-    let colors = fs.shade_quad(&q, alive);
+    let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
+    let colors = fs.shade_quad(&q, lanes_alive);
     for l in 0..4 {
-        if !alive[l] {
+        if alive & (1 << l) == 0 {
             continue;
         }
         let Some(c) = colors[l] else { continue };
