@@ -217,18 +217,14 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     // lane (helpers too: they feed the derivatives); flat varyings from the provoking vertex.
     let inv_w = at4(&tri.inv_w, rx, ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
-    let mut quad = [[0f32; V]; 4];
+    let mut vars = [[0f32; 4]; V];
     for k in 0..V {
-        if flat_mask & (1 << k) != 0 {
-            for q in &mut quad {
-                q[k] = tri.flat[k];
-            }
+        vars[k] = if flat_mask & (1 << k) != 0 {
+            [tri.flat[k]; 4]
         } else {
             let v = at4(&tri.var_w[k], rx, ry);
-            for l in 0..4 {
-                quad[l][k] = (v[l] * w[l]) as f32;
-            }
-        }
+            [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
+        };
     }
     let q = Quad {
         frag_coord: [
@@ -238,7 +234,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             [lanes[3].0 as f32 + 0.5, lanes[3].1 as f32 + 0.5, z[3], inv_w[3] as f32],
         ],
         front_facing: tri.front,
-        varyings: &quad,
+        varyings: &vars,
     };
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.

@@ -70,24 +70,39 @@ impl<const V: usize> Fragment<'_, V> {
     }
 }
 
-/// The four fragments of a 2×2 quad, lanes in `Fragment::quad`'s order.
+/// The four fragments of a 2×2 quad, lanes in `Fragment::quad`'s order, varyings stored by
+/// varying (four lanes each: the shape lane-array shaders read).
 #[derive(Clone, Copy, Debug)]
 pub struct Quad<'a, const V: usize> {
     /// gl_FragCoord of each lane.
     pub frag_coord: [[f32; 4]; 4],
     pub front_facing: bool,
-    pub varyings: &'a [[f32; V]; 4],
+    /// varyings[k][l]: varying k at lane l.
+    pub varyings: &'a [[f32; 4]; V],
 }
 
-impl<'a, const V: usize> Quad<'a, V> {
-    /// Lane l as the `Fragment` that `FragmentShader::shade` takes.
+impl<const V: usize> Quad<'_, V> {
+    /// The varyings by lane (`Fragment::quad`'s layout).
     #[inline]
-    pub fn fragment(&self, l: usize) -> Fragment<'a, V> {
+    pub fn by_lane(&self) -> [[f32; V]; 4] {
+        let mut out = [[0f32; V]; 4];
+        for k in 0..V {
+            for l in 0..4 {
+                out[l][k] = self.varyings[k][l];
+            }
+        }
+        out
+    }
+
+    /// Lane l as the `Fragment` that `FragmentShader::shade` takes; `by_lane` is
+    /// `self.by_lane()`, made once for the quad.
+    #[inline]
+    pub fn fragment<'b>(&self, l: usize, by_lane: &'b [[f32; V]; 4]) -> Fragment<'b, V> {
         Fragment {
             frag_coord: self.frag_coord[l],
             front_facing: self.front_facing,
-            varyings: self.varyings[l],
-            quad: self.varyings,
+            varyings: by_lane[l],
+            quad: by_lane,
             lane: l,
         }
     }
@@ -101,16 +116,17 @@ pub trait FragmentShader<const V: usize>: Sync {
     fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
 
     /// The lanes of a quad at once: for every lane with `alive[l]`, exactly what `shade`
-    /// returns for `quad.fragment(l)` (the other lanes' results are ignored). The default
+    /// returns for `quad.fragment(l, &quad.by_lane())` (the other lanes' results are ignored). The default
     /// calls `shade` lane by lane; a shader may override it to compute in lane arrays, the
     /// SIMD shape GPUs shade in — the same operations in the same order per lane, so the same
     /// bits (tests compare the two).
     #[inline]
     fn shade_quad(&self, quad: &Quad<V>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        let by_lane = quad.by_lane();
         let mut out = [None; 4];
         for l in 0..4 {
             if alive[l] {
-                out[l] = self.shade(&quad.fragment(l));
+                out[l] = self.shade(&quad.fragment(l, &by_lane));
             }
         }
         out

@@ -181,17 +181,18 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
     fn shade_quad(&self, quad: &crate::raster::Quad<VARYINGS>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
         if self.texture.is_some() {
             // Textured objects (the bookshelf) take the per-lane path.
+            let by_lane = quad.by_lane();
             let mut out = [None; 4];
             for l in 0..4 {
                 if alive[l] {
-                    out[l] = self.shade(&quad.fragment(l));
+                    out[l] = self.shade(&quad.fragment(l, &by_lane));
                 }
             }
             return out;
         }
         let v = quad.varyings;
         let lookup = self.shadow_map.as_ref().map(|(t, s)| {
-            let c = |q: usize| [v[q][2], v[q][3], v[q][4], v[q][5]];
+            let c = |q: usize| [v[2][q], v[3][q], v[4][q], v[5][q]];
             t.shadow_proj4(s, [c(0), c(1), c(2), c(3)], alive)
         });
         let c = self.fig9_quad(lookup, v);
@@ -212,11 +213,10 @@ impl HybridFs<'_> {
     /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
     /// its two branches as selects.
     #[inline(always)]
-    fn fig9_quad(&self, lookup: Option<L4>, v: &[[f32; VARYINGS]; 4]) -> [[f32; 4]; 4] {
+    fn fig9_quad(&self, lookup: Option<L4>, v: &[L4; VARYINGS]) -> [[f32; 4]; 4] {
         let l = self.light_eye;
         let i = [-l[0], -l[1], -l[2]];
-        let n = [lanes(|q| v[q][9]), lanes(|q| v[q][10]), lanes(|q| v[q][11])];
-        let e = [lanes(|q| v[q][6]), lanes(|q| v[q][7]), lanes(|q| v[q][8])];
+        let (n, e) = ([v[9], v[10], v[11]], [v[6], v[7], v[8]]);
         // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
         let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
         let r = [lanes(|q| i[0] - d[q] * n[0][q]), lanes(|q| i[1] - d[q] * n[1][q]), lanes(|q| i[2] - d[q] * n[2][q])];
@@ -239,7 +239,7 @@ impl HybridFs<'_> {
             let lit = spec_on && shadow[q] == 0.4;
             for k in 0..3 {
                 let spec = if lit { p[q] * ms[k] } else { 0.0 };
-                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + v[q][12 + k]);
+                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + v[12 + k][q]);
             }
             out[q][3] = 1.0;
         }
@@ -300,11 +300,16 @@ mod tests {
                 }
             }
             let alive = [case % 2 == 0, true, case % 3 != 1, case % 4 != 3];
-            let q = Quad { frag_coord: [[0.5; 4]; 4], front_facing: true, varyings: &v };
+            let mut by_var = [[0f32; 4]; VARYINGS];
+            for k in 0..VARYINGS {
+                by_var[k] = [v[0][k], v[1][k], v[2][k], v[3][k]];
+            }
+            let q = Quad { frag_coord: [[0.5; 4]; 4], front_facing: true, varyings: &by_var };
+            assert_eq!(q.by_lane(), v);
             let got = fs.shade_quad(&q, alive);
             for lane in 0..4 {
                 if alive[lane] {
-                    let want = fs.shade(&q.fragment(lane)).unwrap();
+                    let want = fs.shade(&q.fragment(lane, &v)).unwrap();
                     let g = got[lane].unwrap();
                     assert_eq!(
                         g.map(f32::to_bits),
