@@ -22,22 +22,40 @@ impl FragmentShader<4> for FlatFs {
     }
 }
 
-/// Phong-like: normal from two varyings, N·L, (R·V)^64, one PCF shadow fetch.
+/// Phong-like: normal from two varyings, N·L, (R·V)^64, one PCF shadow fetch — per fragment
+/// (`shade`) and for a whole quad in lane arrays (`shade_quad`, the same bits per lane).
 struct PhongFs<'a> {
     shadow: &'a Texture,
     sampler: Sampler,
 }
-impl FragmentShader<4> for PhongFs<'_> {
-    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
-        let (nx, ny) = (f.varyings[0] * 2.0 - 1.0, f.varyings[1] * 2.0 - 1.0);
+impl PhongFs<'_> {
+    #[inline(always)]
+    fn light(v0: f32, v1: f32, lit: f32) -> f32 {
+        let (nx, ny) = (v0 * 2.0 - 1.0, v1 * 2.0 - 1.0);
         let nz = (1.0 - (nx * nx + ny * ny).min(1.0)).sqrt();
         let l = [0.3f32, 0.5, 0.81];
         let ndl = (nx * l[0] + ny * l[1] + nz * l[2]).max(0.0);
-        let r = [2.0 * ndl * nx - l[0], 2.0 * ndl * ny - l[1], 2.0 * ndl * nz - l[2]];
-        let spec = prtref::math::powi_f32(r[2].max(0.0), 64);
-        let lit = self.shadow.shadow_proj(&self.sampler, [f.varyings[0], f.varyings[1], f.varyings[2], 1.0]);
-        let c = (0.6 + 0.4 * lit) * (0.8 * ndl + spec);
+        let rz = 2.0 * ndl * nz - l[2];
+        let spec = prtref::math::powi_f32(rz.max(0.0), 64);
+        (0.6 + 0.4 * lit) * (0.8 * ndl + spec)
+    }
+}
+impl FragmentShader<4> for PhongFs<'_> {
+    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
+        let v = f.varyings;
+        let lit = self.shadow.shadow_proj(&self.sampler, [v[0], v[1], v[2], 1.0]);
+        let c = Self::light(v[0], v[1], lit);
         Some([c, c, c, 1.0])
+    }
+    fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        let v = q.varyings;
+        let c = |l: usize| [v[0][l], v[1][l], v[2][l], 1.0];
+        let lit = self.shadow.shadow_proj4(&self.sampler, [c(0), c(1), c(2), c(3)], alive);
+        let out = |l: usize| {
+            let c = Self::light(v[0][l], v[1][l], lit[l]);
+            Some([c, c, c, 1.0])
+        };
+        [out(0), out(1), out(2), out(3)]
     }
 }
 

@@ -675,7 +675,8 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 40) as f32 / (1u64 << 24) as f32
         };
-        let specials = [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / 70.0, 1.0 + 0.5 / 70.0];
+        let specials =
+            [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / 70.0, 1.0 + 0.5 / 70.0];
         let samplers = [
             Sampler::shadow(Filter::Linear),
             Sampler::shadow(Filter::Nearest),

@@ -214,31 +214,37 @@ impl HybridFs<'_> {
     /// its two branches as selects.
     #[inline(always)]
     fn fig9_quad(&self, lookup: Option<L4>, v: &[L4; VARYINGS]) -> [[f32; 4]; 4] {
-        let l = self.light_eye;
-        let i = [-l[0], -l[1], -l[2]];
-        let (n, e) = ([v[9], v[10], v[11]], [v[6], v[7], v[8]]);
-        // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
-        let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
-        let r = [lanes(|q| i[0] - d[q] * n[0][q]), lanes(|q| i[1] - d[q] * n[1][q]), lanes(|q| i[2] - d[q] * n[2][q])];
-        let len = lanes(|q| (r[0][q] * r[0][q] + r[1][q] * r[1][q] + r[2][q] * r[2][q]).sqrt());
-        let unit = |k: usize| lanes(|q| if len[q] > 0.0 { r[k][q] / len[q] } else { r[k][q] });
-        let rn = [unit(0), unit(1), unit(2)];
         let shadow = match lookup {
             Some(s) => lanes(|q| s[q] * 0.4),
             None => [0.4; 4],
         };
         let ms = self.material_specular;
         let spec_on = self.calc_specular && ms[0] > 0.1;
-        let p = lanes(|q| {
-            let c = e[0][q] * rn[0][q] + e[1][q] * rn[1][q] + e[2][q] * rn[2][q];
-            crate::math::powi_f32(c.max(0.0), 64)
-        });
+        let lit = lanes(|q| (spec_on && shadow[q] == 0.4) as u32 as f32);
+        // The reflection and the power only where some lane's specular term is used (a matte
+        // object or a quad wholly in shadow skips them; their values would be discarded).
+        let mut p = [0f32; 4];
+        if lit.iter().any(|&x| x != 0.0) {
+            let l = self.light_eye;
+            let i = [-l[0], -l[1], -l[2]];
+            let (n, e) = ([v[9], v[10], v[11]], [v[6], v[7], v[8]]);
+            // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
+            let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
+            let r =
+                [lanes(|q| i[0] - d[q] * n[0][q]), lanes(|q| i[1] - d[q] * n[1][q]), lanes(|q| i[2] - d[q] * n[2][q])];
+            let len = lanes(|q| (r[0][q] * r[0][q] + r[1][q] * r[1][q] + r[2][q] * r[2][q]).sqrt());
+            let unit = |k: usize| lanes(|q| if len[q] > 0.0 { r[k][q] / len[q] } else { r[k][q] });
+            let rn = [unit(0), unit(1), unit(2)];
+            p = lanes(|q| {
+                let c = e[0][q] * rn[0][q] + e[1][q] * rn[1][q] + e[2][q] * rn[2][q];
+                crate::math::powi_f32(c.max(0.0), 64)
+            });
+        }
         let ls = self.light_specular;
         let mut out = [[0f32; 4]; 4];
         for q in 0..4 {
-            let lit = spec_on && shadow[q] == 0.4;
             for k in 0..3 {
-                let spec = if lit { p[q] * ms[k] } else { 0.0 };
+                let spec = if lit[q] != 0.0 { p[q] * ms[k] } else { 0.0 };
                 out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + v[12 + k][q]);
             }
             out[q][3] = 1.0;
