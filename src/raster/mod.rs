@@ -155,7 +155,7 @@ pub(crate) enum Prim<const V: usize> {
 impl<const V: usize> Prim<V> {
     fn bbox(&self) -> [i64; 4] {
         match self {
-            Prim::Tri(t) => t.bbox,
+            Prim::Tri(t) => t.bbox.map(|b| b as i64),
             Prim::Line(l) => l.bbox,
         }
     }
@@ -209,6 +209,7 @@ fn assemble_triangle<const V: usize>(
     tri: [&VsOut<V>; 3],
     state: &RasterState,
     clamp: [i64; 4],
+    flat_mask: u64,
     out: &mut Vec<Prim<V>>,
 ) -> bool {
     if tri.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
@@ -230,7 +231,8 @@ fn assemble_triangle<const V: usize>(
         ) else {
             return true;
         };
-        if let Some(t) = setup_triangle([a, b, c], &flat, state.cull, state.front_face, state.polygon_offset, clamp) {
+        if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
+            t.set_flat(flat_mask, &flat);
             out.push(Prim::Tri(t));
         }
         return true;
@@ -253,10 +255,9 @@ fn assemble_triangle<const V: usize>(
                 if area2(&fan) == 0 || (area2(&fan) > 0) != (poly_area > 0) {
                     continue;
                 }
-                if let Some(mut t) =
-                    setup_triangle(fan, &flat, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp)
-                {
+                if let Some(mut t) = setup_triangle(fan, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp) {
                     t.front = front;
+                    t.set_flat(flat_mask, &flat);
                     out.push(Prim::Tri(t));
                 }
             }
@@ -267,7 +268,6 @@ fn assemble_triangle<const V: usize>(
             let z_offset = state.polygon_offset.map_or(0.0, |o| {
                 let t = setup_triangle(
                     [poly[0], poly[1], poly[2]],
-                    &flat,
                     CullFace::None,
                     FrontFace::Ccw,
                     None,
@@ -379,6 +379,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                     [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
                     state,
                     clamp,
+                    VS::FLAT,
                     &mut prims,
                 ),
                 Topology::Lines => {

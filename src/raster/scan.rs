@@ -56,7 +56,8 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     fs: &FS,
     flat_mask: u64,
 ) {
-    let Some((x0, y0, x1, y1)) = r.clip(tri.bbox) else { return };
+    let b = tri.bbox;
+    let Some((x0, y0, x1, y1)) = r.clip([b[0] as i64, b[1] as i64, b[2] as i64, b[3] as i64]) else { return };
     let color_needed = tile.color.is_some() && state.color_mask.iter().any(|&m| m);
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
 
@@ -220,7 +221,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let mut vars = [[0f32; 4]; V];
     for k in 0..V {
         vars[k] = if flat_mask & (1 << k) != 0 {
-            [tri.flat[k]; 4]
+            [tri.var_w[k].c as f32; 4]
         } else {
             let v = at4(&tri.var_w[k], rx, ry);
             [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]

@@ -95,20 +95,21 @@ impl Plane {
 pub struct Tri<const V: usize> {
     /// Edge i runs from vertex i to vertex i+1 of the canonical CCW order;
     /// E_i(p) = a·p_x + b·p_y + c in sub-pixel units, covered iff E_i + bias_i ≥ 0 for all i.
+    /// `ec` holds c + bias (the tie rule's 0 or −1 folded in: the record is read for every
+    /// tile a triangle touches, and smaller records stream faster).
     pub ea: [i64; 3],
     pub eb: [i64; 3],
     pub ec: [i64; 3],
-    pub bias: [i64; 3],
     /// Pixel bounding box, inclusive-exclusive: [x0, x1) × [y0, y1), already clamped to the
-    /// target and scissor.
-    pub bbox: [i64; 4],
+    /// target and scissor (so within 0..=MAX_SIZE).
+    pub bbox: [i32; 4],
     /// The canonical first vertex, in pixels.
     pub origin: [f64; 2],
     pub z: Plane,
     pub inv_w: Plane,
+    /// The varyings' planes (of f/w); a flat varying's plane is {c: its value, dx = dy = 0}
+    /// (`set_flat`), its value read from c.
     pub var_w: [Plane; V],
-    /// Values of flat varyings (from the provoking vertex).
-    pub flat: [f32; V],
     pub front: bool,
 }
 
@@ -143,11 +144,11 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
     (2.0f64).powi(e - 23)
 }
 
-/// Builds a triangle from three window vertices in submission order (v[2] is the provoking
-/// vertex). Returns None when culled or empty inside `clamp` ([x0, y0, x1, y1] pixels).
+/// Builds a triangle from three window vertices in submission order. Returns None when culled
+/// or empty inside `clamp` ([x0, y0, x1, y1] pixels). Flat varyings are set afterwards
+/// (`Tri::set_flat`) from the provoking vertex.
 pub fn setup_triangle<const V: usize>(
     v: [WinVert<V>; 3],
-    flat_src: &[f32; V],
     cull: CullFace,
     front_face: FrontFace,
     offset: Option<PolygonOffset>,
@@ -171,7 +172,6 @@ pub fn setup_triangle<const V: usize>(
     let mut ea = [0i64; 3];
     let mut eb = [0i64; 3];
     let mut ec = [0i64; 3];
-    let mut bias = [0i64; 3];
     for i in 0..3 {
         let (p, q) = (&v[i], &v[(i + 1) % 3]);
         let (dx, dy) = (q.x - p.x, q.y - p.y);
@@ -181,7 +181,7 @@ pub fn setup_triangle<const V: usize>(
         // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
         // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
         let inclusive = dy < 0 || (dy == 0 && dx < 0);
-        bias[i] = if inclusive { 0 } else { -1 };
+        ec[i] += if inclusive { 0 } else { -1 };
     }
 
     let xmin = v.iter().map(|p| p.x).min().unwrap_or(0);
@@ -219,10 +219,22 @@ pub fn setup_triangle<const V: usize>(
     for k in 0..V {
         var_w[k] = plane(v[0].var_w[k], v[1].var_w[k], v[2].var_w[k]);
     }
-    Some(Tri { ea, eb, ec, bias, bbox, origin: [x0, y0], z, inv_w, var_w, flat: *flat_src, front })
+    let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+    let bbox = [small(bbox[0]), small(bbox[1]), small(bbox[2]), small(bbox[3])];
+    Some(Tri { ea, eb, ec, bbox, origin: [x0, y0], z, inv_w, var_w, front })
 }
 
 impl<const V: usize> Tri<V> {
+    /// Makes the varyings with bit k of `mask` flat, with the provoking vertex's `values`.
+    #[inline]
+    pub fn set_flat(&mut self, mask: u64, values: &[f32; V]) {
+        for k in 0..V {
+            if mask & (1 << k) != 0 {
+                self.var_w[k] = Plane { c: values[k] as f64, dx: 0.0, dy: 0.0 };
+            }
+        }
+    }
+
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
     /// intersected with [xlo, xhi).
     ///
@@ -236,7 +248,7 @@ impl<const V: usize> Tri<V> {
         for i in 0..3 {
             let a = self.ea[i];
             // E(x) = a·(SUB·x + HALF) + b·py + c + bias ≥ 0, i.e. step·x + k ≥ 0
-            let k = a * HALF + self.eb[i] * py + self.ec[i] + self.bias[i];
+            let k = a * HALF + self.eb[i] * py + self.ec[i];
             let step = a * SUB;
             if step > 0 {
                 // smallest x with step·x + k ≥ 0
@@ -271,7 +283,7 @@ impl<const V: usize> Tri<V> {
     /// Whether the centre of pixel (x, y) is covered: the per-pixel form of `span`, for tests.
     pub fn covers(&self, x: i64, y: i64) -> bool {
         let (px, py) = (x * SUB + HALF, y * SUB + HALF);
-        (0..3).all(|i| self.ea[i] * px + self.eb[i] * py + self.ec[i] + self.bias[i] >= 0)
+        (0..3).all(|i| self.ea[i] * px + self.eb[i] * py + self.ec[i] >= 0)
     }
 }
 
