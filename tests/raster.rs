@@ -585,3 +585,48 @@ fn depth_only_fast_path_matches_shaded_path() {
         assert!(da.iter().zip(&db).all(|(x, y)| x.to_bits() == y.to_bits()), "{func:?}");
     }
 }
+
+#[test]
+fn unread_varyings_are_neither_set_up_nor_interpolated() {
+    // Two varyings, (attr, 2·attr); a shader that declares it reads only varying 1 gets the
+    // same varying 1 as one that reads both, and 0 for varying 0.
+    struct TwoVs;
+    impl VertexShader<2> for TwoVs {
+        type Vertex = [f32; 4];
+        fn shade(&self, v: &[f32; 4]) -> VsOut<2> {
+            VsOut {
+                position: [2.0 * v[0] / 64.0 - 1.0, 2.0 * v[1] / 48.0 - 1.0, 2.0 * v[2] - 1.0, 1.0 + v[3]],
+                varyings: [v[3], 2.0 * v[3]],
+            }
+        }
+    }
+    struct Reads(u64);
+    impl FragmentShader<2> for Reads {
+        fn shade(&self, f: &Fragment<2>) -> Option<[f32; 4]> {
+            Some([f.varyings[0], f.varyings[1], f.dfdx(1), 1.0])
+        }
+        fn varyings_read(&self) -> u64 {
+            self.0
+        }
+    }
+    let (w, h) = (64, 48);
+    let mut rng = TestRng(5);
+    let v: Vec<[f32; 4]> = (0..300).map(|_| [rng.f() * 64.0, rng.f() * 48.0, rng.f(), rng.f()]).collect();
+    let idx: Vec<u32> = (0..300).collect();
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+    let run = |mask: u64| {
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        draw(&mut fb, &st, &TwoVs, &Reads(mask), &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+        fb.read_color()
+    };
+    let (all, one) = (run(u64::MAX), run(0b10));
+    let mut covered = 0;
+    for (a, b) in all.iter().zip(&one) {
+        assert_eq!([a[1].to_bits(), a[2].to_bits(), a[3].to_bits()], [b[1].to_bits(), b[2].to_bits(), b[3].to_bits()]);
+        assert_eq!(b[0], 0.0);
+        if a[3] == 1.0 && a[0] != 0.0 {
+            covered += 1;
+        }
+    }
+    assert!(covered > 500, "{covered}");
+}
