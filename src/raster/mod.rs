@@ -210,7 +210,6 @@ fn assemble_triangle<const V: usize>(
     state: &RasterState,
     clamp: [i64; 4],
     flat_mask: u64,
-    read: u64,
     out: &mut Vec<Prim<V>>,
 ) -> bool {
     if tri.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
@@ -232,8 +231,7 @@ fn assemble_triangle<const V: usize>(
         ) else {
             return true;
         };
-        if let Some(mut t) = setup_triangle([a, b, c], read, state.cull, state.front_face, state.polygon_offset, clamp)
-        {
+        if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
             t.set_flat(flat_mask, &flat);
             out.push(Prim::Tri(t));
         }
@@ -257,9 +255,7 @@ fn assemble_triangle<const V: usize>(
                 if area2(&fan) == 0 || (area2(&fan) > 0) != (poly_area > 0) {
                     continue;
                 }
-                if let Some(mut t) =
-                    setup_triangle(fan, read, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp)
-                {
+                if let Some(mut t) = setup_triangle(fan, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp) {
                     t.front = front;
                     t.set_flat(flat_mask, &flat);
                     out.push(Prim::Tri(t));
@@ -272,7 +268,6 @@ fn assemble_triangle<const V: usize>(
             let z_offset = state.polygon_offset.map_or(0.0, |o| {
                 let t = setup_triangle(
                     [poly[0], poly[1], poly[2]],
-                    0,
                     CullFace::None,
                     FrontFace::Ccw,
                     None,
@@ -372,7 +367,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // list stays in submission order); a tile later walks the chunks in order. Keeping a
     // tile's primitives inside one chunk-sized array keeps the scan's reads in cache.
     let clamp = clamp_rect(fb, state);
-    let read = fs.varyings_read();
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
@@ -386,7 +380,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                     state,
                     clamp,
                     VS::FLAT,
-                    read,
                     &mut prims,
                 ),
                 Topology::Lines => {

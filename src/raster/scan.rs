@@ -96,7 +96,6 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         return;
     }
 
-    let read = fs.varyings_read();
     let mut yq = y0 & !1;
     while yq < y1 {
         let rows = [yq, yq + 1];
@@ -109,7 +108,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         if let (Some(lo), Some(hi)) = (lo, hi) {
             let mut xq = lo & !1;
             while xq < hi {
-                shade_quad(tile, r, tri, state, fs, flat_mask, read, xq, yq, &spans);
+                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, &spans);
                 xq += 2;
             }
         }
@@ -179,7 +178,6 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     state: &RasterState,
     fs: &FS,
     flat_mask: u64,
-    read: u64,
     xq: i64,
     yq: i64,
     spans: &[(i64, i64); 2],
@@ -222,9 +220,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
     let mut vars = [[0f32; 4]; V];
     for k in 0..V {
-        vars[k] = if read & (1 << k) == 0 {
-            [0.0; 4]
-        } else if flat_mask & (1 << k) != 0 {
+        vars[k] = if flat_mask & (1 << k) != 0 {
             [tri.var_w[k].c as f32; 4]
         } else {
             let v = at4(&tri.var_w[k], rx, ry);

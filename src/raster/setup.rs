@@ -145,12 +145,10 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
 }
 
 /// Builds a triangle from three window vertices in submission order. Returns None when culled
-/// or empty inside `clamp` ([x0, y0, x1, y1] pixels); `read` is the fragment shader's
-/// `varyings_read` (planes of the others are left 0). Flat varyings are set afterwards
+/// or empty inside `clamp` ([x0, y0, x1, y1] pixels). Flat varyings are set afterwards
 /// (`Tri::set_flat`) from the provoking vertex.
 pub fn setup_triangle<const V: usize>(
     v: [WinVert<V>; 3],
-    read: u64,
     cull: CullFace,
     front_face: FrontFace,
     offset: Option<PolygonOffset>,
@@ -219,10 +217,6 @@ pub fn setup_triangle<const V: usize>(
     let inv_w = plane(v[0].inv_w, v[1].inv_w, v[2].inv_w);
     let mut var_w = [Plane::default(); V];
     for k in 0..V {
-        // Planes only for the varyings the fragment shader reads (the rest stay 0).
-        if read & (1 << k) == 0 {
-            continue;
-        }
         var_w[k] = plane(v[0].var_w[k], v[1].var_w[k], v[2].var_w[k]);
     }
     let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;

@@ -115,14 +115,6 @@ pub trait FragmentShader<const V: usize>: Sync {
     /// The fragment's colour, or `None` to discard it.
     fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
 
-    /// Bit k set: this shader (as configured for the draw) may read varying k, directly or
-    /// through a derivative. Only those are set up and interpolated — a GLSL compiler drops
-    /// unread varyings the same way — and the others arrive as 0, so a shader that reads
-    /// only what it declares gets the same bits as with every varying interpolated.
-    fn varyings_read(&self) -> u64 {
-        u64::MAX
-    }
-
     /// The lanes of a quad at once: for every lane with `alive[l]`, exactly what `shade`
     /// returns for `quad.fragment(l, &quad.by_lane())` (the other lanes' results are ignored). The default
     /// calls `shade` lane by lane; a shader may override it to compute in lane arrays, the
