@@ -53,6 +53,10 @@ pub fn depth_stencil(
 /// Writes `c` into `dst` through glColorMask.
 #[inline]
 pub fn write_color(dst: &mut [f32; 4], c: [f32; 4], mask: [bool; 4]) {
+    if mask == [true; 4] {
+        *dst = c;
+        return;
+    }
     for k in 0..4 {
         if mask[k] {
             dst[k] = c[k];

@@ -219,13 +219,19 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let inv_w = at4(&tri.inv_w, rx, ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
     let mut vars = [[0f32; 4]; V];
-    for k in 0..V {
-        vars[k] = if flat_mask & (1 << k) != 0 {
-            [tri.var_w[k].c as f32; 4]
-        } else {
-            let v = at4(&tri.var_w[k], rx, ry);
-            [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
-        };
+    let interp = |k: usize| {
+        let v = at4(&tri.var_w[k], rx, ry);
+        [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
+    };
+    if flat_mask == 0 {
+        // The common case, without a test per varying.
+        for k in 0..V {
+            vars[k] = interp(k);
+        }
+    } else {
+        for k in 0..V {
+            vars[k] = if flat_mask & (1 << k) != 0 { [tri.var_w[k].c as f32; 4] } else { interp(k) };
+        }
     }
     let q = Quad {
         frag_coord: [

@@ -113,13 +113,6 @@ fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
     }
 }
 
-/// ⌊x⌋ for x in [−2, 2^24], the range `pcf4` clamps to.
-#[inline(always)]
-fn floor_i32(x: f64) -> i32 {
-    let i = x as i32;
-    if (i as f64) > x { i - 1 } else { i }
-}
-
 /// Texel (i, j)'s place in a framebuffer's tile-major storage (target.rs).
 #[inline(always)]
 fn tiled_index(i: usize, j: usize, tiles_x: usize) -> usize {
@@ -488,17 +481,30 @@ impl Level {
             let q = c[3];
             valid[l] = q != 0.0 && c[0].is_finite() && c[1].is_finite() && c[2].is_finite() && q.is_finite();
             reference[l] = (c[2] / q).clamp(0.0, 1.0);
+            // scaled(u, n) − 0.5, clamped: NaN gives scaled's 0 − 0.5; ±∞ and all beyond
+            // ±1e15 land on the same clamp bound as scaled's ±1e15 would.
             let coord = |u: f32, n: usize| {
-                let v = u as f64 * n as f64;
-                (if v.is_nan() { 0.0 } else { v.clamp(-1.0e15, 1.0e15) } - 0.5).clamp(-2.0, n as f64)
+                let v = u as f64 * n as f64 - 0.5;
+                if v.is_nan() { -0.5 } else { v.clamp(-2.0, n as f64) }
             };
             x[l] = coord(c[0] / q, w);
             y[l] = coord(c[1] / q, h);
         }
         for l in 0..4 {
-            let (i0, j0) = (floor_i32(x[l]), floor_i32(y[l]));
-            let a = quantize_weight((x[l] - i0 as f64) as f32);
-            let b = quantize_weight((y[l] - j0 as f64) as f32);
+            // SAFETY: x, y are in [−2, size] with size ≤ MAX_SIZE (never NaN), and the
+            // fractions in [0, 1]: every conversion below is in range, where the unchecked
+            // conversion is the checked one without its NaN and saturation fix-ups.
+            let floor = |x: f64| {
+                let i: i32 = unsafe { x.to_int_unchecked() };
+                if (i as f64) > x { i - 1 } else { i }
+            };
+            let weight = |f: f32| {
+                let q: i32 = unsafe { (f * 256.0).to_int_unchecked() };
+                q as f32 / 256.0
+            };
+            let (i0, j0) = (floor(x[l]), floor(y[l]));
+            let a = weight((x[l] - i0 as f64) as f32);
+            let b = weight((y[l] - j0 as f64) as f32);
             let ci = |i: i32, n: usize| i.clamp(0, n as i32 - 1) as usize;
             let (c0, c1) = (col(ci(i0, w)), col(ci(i0 + 1, w)));
             let (r0, r1) = (row(ci(j0, h)), row(ci(j0 + 1, h)));
