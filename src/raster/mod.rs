@@ -426,6 +426,12 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             }
         }
     };
+    // Tiles some primitive reaches may change: the next clear must refill them.
+    for t in 0..ntiles {
+        if batches.iter().any(|b| b.offsets[t] != b.offsets[t + 1]) {
+            fb.touch(t);
+        }
+    }
     let tiles = fb.tiles_mut();
     debug_assert_eq!(tiles.len(), ntiles);
     if parallel && tiles.len() > 1 {

@@ -38,10 +38,19 @@ pub struct Framebuffer {
     pub height: usize,
     pub tiles_x: usize,
     pub tiles_y: usize,
+    /// Tile-major storage. Code that writes these directly (tests) must call `touch_all`, so
+    /// that the next clear does not skip what it wrote.
     pub(crate) color: Vec<[f32; 4]>,
     pub(crate) depth: Vec<f32>,
     pub(crate) stencil: Vec<u8>,
     pub attachments: Attachments,
+    /// What each attachment was last cleared to (colour, depth, stencil value bits), if its
+    /// tiles not marked in `dirty` still hold that value.
+    pub(crate) cleared: [Option<u128>; 3],
+    /// Per tile: bit a set when attachment a (0 colour, 1 depth, 2 stencil) may have been
+    /// written since its last clear. A clear to the value an attachment already holds fills
+    /// only these tiles (the shadow map's untouched border, the image's background).
+    pub(crate) dirty: Vec<u8>,
 }
 
 /// Why a target cannot be made.
@@ -73,6 +82,8 @@ impl Framebuffer {
             depth: if attachments.depth { vec![1.0; n] } else { vec![] },
             stencil: if attachments.stencil { vec![0; n] } else { vec![] },
             attachments,
+            cleared: [Some(color_bits([0.0; 4])), Some(1f32.to_bits() as u128), Some(0)],
+            dirty: vec![0; tiles_x * tiles_y],
         })
     }
 
@@ -84,17 +95,28 @@ impl Framebuffer {
     }
 
     pub fn clear_color(&mut self, c: [f32; 4]) {
-        fill(&mut self.color, c);
+        clear(&mut self.color, c, color_bits(c), 0, &mut self.cleared, &mut self.dirty);
     }
 
     /// glClearDepth: the value is clamped to [0, 1] as GL does.
     pub fn clear_depth(&mut self, d: f32) {
         let d = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
-        fill(&mut self.depth, d);
+        clear(&mut self.depth, d, d.to_bits() as u128, 1, &mut self.cleared, &mut self.dirty);
     }
 
     pub fn clear_stencil(&mut self, s: u8) {
-        fill(&mut self.stencil, s);
+        clear(&mut self.stencil, s, s as u128, 2, &mut self.cleared, &mut self.dirty);
+    }
+
+    /// Marks every tile of every attachment as possibly written (after direct writes).
+    pub fn touch_all(&mut self) {
+        self.dirty.fill(0b111);
+    }
+
+    /// Marks tile t of every attachment as possibly written (the rasterizer, for each tile
+    /// that some primitive of a draw reaches).
+    pub(crate) fn touch(&mut self, t: usize) {
+        self.dirty[t] = 0b111;
     }
 
     pub fn color_at(&self, x: usize, y: usize) -> [f32; 4] {
@@ -198,17 +220,49 @@ impl Framebuffer {
     }
 }
 
-/// A clear: large buffers are filled a run of tiles per task (every element gets the same
-/// constant, so the threads cannot change the result); small ones — the hemi-cube's faces,
-/// cleared on a thread that is already one of many — in place.
-fn fill<T: Copy + Send + Sync>(buf: &mut [T], v: T) {
+fn color_bits(c: [f32; 4]) -> u128 {
+    c.iter().enumerate().fold(0, |acc, (k, v)| acc | (v.to_bits() as u128) << (32 * k))
+}
+
+/// A clear of attachment `a` to `v` (whose bits are `bits`): when the attachment already holds
+/// `v` outside its dirty tiles, only those are filled, otherwise all; either way every element
+/// ends equal to `v`. Large buffers are filled a run of tiles per task (every element gets the
+/// same constant, so the threads cannot change the result); small ones — the hemi-cube's
+/// faces, cleared on a thread that is already one of many — in place.
+fn clear<T: Copy + Send + Sync>(
+    buf: &mut [T],
+    v: T,
+    bits: u128,
+    a: usize,
+    cleared: &mut [Option<u128>; 3],
+    dirty: &mut [u8],
+) {
+    use rayon::prelude::*;
     const PAR: usize = 1 << 18;
-    if buf.len() >= PAR && rayon::current_num_threads() > 1 {
-        use rayon::prelude::*;
+    let parallel = buf.len() >= PAR && rayon::current_num_threads() > 1;
+    let bit = 1u8 << a;
+    if cleared[a] == Some(bits) {
+        let tiles = buf.chunks_mut(TILE_PIXELS).zip(dirty.iter_mut()).filter(|(_, d)| **d & bit != 0);
+        if parallel {
+            tiles.par_bridge().for_each(|(c, d)| {
+                c.fill(v);
+                *d &= !bit;
+            });
+        } else {
+            tiles.for_each(|(c, d)| {
+                c.fill(v);
+                *d &= !bit;
+            });
+        }
+        return;
+    }
+    if parallel {
         buf.par_chunks_mut(PAR / 4).for_each(|c| c.fill(v));
     } else {
         buf.fill(v);
     }
+    cleared[a] = Some(bits);
+    dirty.iter_mut().for_each(|d| *d &= !bit);
 }
 
 fn split_chunks<T>(buf: &mut [T], ntiles: usize) -> Vec<Option<&mut [T]>> {
@@ -260,6 +314,32 @@ mod tests {
     }
 
     #[test]
+    fn clears_refill_what_was_written_and_only_skip_what_holds_the_value() {
+        let mut fb = Framebuffer::new(200, 130, Attachments::ALL).unwrap();
+        let t = fb.index(150, 100) / TILE_PIXELS;
+        fb.depth[t * TILE_PIXELS + 5] = 0.25;
+        fb.color[t * TILE_PIXELS + 5] = [1.0; 4];
+        fb.touch(t);
+        fb.clear_depth(1.0); // same value: only the written tile is refilled
+        assert!(fb.depth.iter().all(|&d| d == 1.0));
+        assert_eq!(fb.dirty[t], 0b101);
+        fb.clear_depth(0.5); // another value: everything
+        assert!(fb.depth.iter().all(|&d| d == 0.5));
+        fb.clear_color([0.0; 4]);
+        assert!(fb.color.iter().all(|&c| c == [0.0; 4]));
+        fb.clear_color([0.2, 0.3, 0.4, 1.0]);
+        assert!(fb.color.iter().all(|&c| c == [0.2, 0.3, 0.4, 1.0]));
+        // -0.0 and 0.0 are different clear values (the bits are compared, not the numbers).
+        fb.clear_depth(0.0);
+        fb.clear_depth(-0.0);
+        assert!(fb.depth.iter().all(|&d| d.to_bits() == (-0.0f32).to_bits()));
+        fb.stencil[3] = 9;
+        fb.touch_all();
+        fb.clear_stencil(0);
+        assert!(fb.stencil.iter().all(|&s| s == 0));
+    }
+
+    #[test]
     fn absurd_sizes_are_errors() {
         assert!(Framebuffer::new(0, 10, Attachments::ALL).is_err());
         assert!(Framebuffer::new(100_000, 10, Attachments::ALL).is_err());
@@ -271,6 +351,7 @@ mod tests {
         let mut fb = Framebuffer::new(70, 3, Attachments::COLOR_DEPTH).unwrap();
         let i = fb.index(69, 0);
         fb.color[i] = [1.0, 0.0, 0.0, 1.0];
+        fb.touch_all();
         assert_eq!(fb.read_rgba8()[69], [255, 0, 0, 255]);
         let img = fb.to_image();
         assert_eq!(img.get_pixel(69, 2).0, [255, 0, 0, 255]);

@@ -35,7 +35,16 @@ pub enum Texels {
     RedTiled {
         data: Vec<f32>,
         tiles_x: usize,
+        clears: ClearState,
     },
+}
+
+/// A depth attachment's clear bookkeeping, kept while it is sampled as a texture so that the
+/// next frame's clear of the returned target still fills only the tiles written.
+#[derive(Clone, Debug)]
+pub struct ClearState {
+    cleared: [Option<u128>; 3],
+    dirty: Vec<u8>,
 }
 
 #[derive(Clone, Debug)]
@@ -133,7 +142,7 @@ impl Level {
         match &self.data {
             Texels::Rgba(t) => t[j * self.width + i],
             Texels::Red(t) => [t[j * self.width + i], 0.0, 0.0, 1.0],
-            Texels::RedTiled { data, tiles_x } => [data[tiled_index(i, j, *tiles_x)], 0.0, 0.0, 1.0],
+            Texels::RedTiled { data, tiles_x, .. } => [data[tiled_index(i, j, *tiles_x)], 0.0, 0.0, 1.0],
         }
     }
 
@@ -143,7 +152,7 @@ impl Level {
         match &self.data {
             Texels::Rgba(t) => t[j * self.width + i][0],
             Texels::Red(t) => t[j * self.width + i],
-            Texels::RedTiled { data, tiles_x } => data[tiled_index(i, j, *tiles_x)],
+            Texels::RedTiled { data, tiles_x, .. } => data[tiled_index(i, j, *tiles_x)],
         }
     }
 
@@ -346,7 +355,7 @@ impl Texture {
             && matches!(s.compare, None | Some(CompareFunc::LessEqual));
         match (&base.data, fast) {
             (Texels::Red(t), true) => base.pcf4(t, |j| j * base.width, |i| i, stpq),
-            (Texels::RedTiled { data, tiles_x }, true) => base.pcf4(
+            (Texels::RedTiled { data, tiles_x, .. }, true) => base.pcf4(
                 data,
                 |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
                 |i| (i / TILE) * TILE_PIXELS + i % TILE,
@@ -373,7 +382,11 @@ impl Texture {
         let base = Level {
             width: fb.width,
             height: fb.height,
-            data: Texels::RedTiled { data: fb.depth, tiles_x: fb.tiles_x },
+            data: Texels::RedTiled {
+                data: fb.depth,
+                tiles_x: fb.tiles_x,
+                clears: ClearState { cleared: fb.cleared, dirty: fb.dirty },
+            },
         };
         Ok(Texture { format: Format::R32F, levels: vec![base] })
     }
@@ -384,7 +397,7 @@ impl Texture {
     pub fn into_depth_attachment(self) -> Option<Framebuffer> {
         let base = self.levels.into_iter().next()?;
         match base.data {
-            Texels::RedTiled { data, tiles_x } => Some(Framebuffer {
+            Texels::RedTiled { data, tiles_x, clears } => Some(Framebuffer {
                 width: base.width,
                 height: base.height,
                 tiles_x,
@@ -393,6 +406,8 @@ impl Texture {
                 depth: data,
                 stencil: vec![],
                 attachments: Attachments::DEPTH,
+                cleared: clears.cleared,
+                dirty: clears.dirty,
             }),
             _ => None,
         }
@@ -411,7 +426,7 @@ impl Level {
     fn shadow(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
         match &self.data {
             Texels::Red(t) => self.shadow_in(t, |j| j * self.width, |i| i, s, uv, pass),
-            Texels::RedTiled { data, tiles_x } => self.shadow_in(
+            Texels::RedTiled { data, tiles_x, .. } => self.shadow_in(
                 data,
                 |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
                 |i| (i / TILE) * TILE_PIXELS + i % TILE,
@@ -642,6 +657,7 @@ mod tests {
                 fb.depth[i] = ((x * 7 + y * 13) % 97) as f32 / 97.0;
             }
         }
+        fb.touch_all();
         let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
         let tiled = Texture::from_depth_attachment(fb).unwrap();
         for filter in [Filter::Nearest, Filter::Linear] {
@@ -672,6 +688,7 @@ mod tests {
                 fb.depth[i] = ((x * 11 + y * 5) % 89) as f32 / 88.0;
             }
         }
+        fb.touch_all();
         let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
         let tiled = Texture::from_depth_attachment(fb).unwrap();
         let mut seed = 0x2545_f491_4f6c_dd1du64;
