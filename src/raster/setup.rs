@@ -236,44 +236,63 @@ impl<const V: usize> Tri<V> {
     }
 
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
-    /// intersected with [xlo, xhi).
+    /// intersected with [xlo, xhi); an empty span may come back as any (l, l).
     ///
-    /// Each bound is first estimated with one f64 division and then corrected by exact i64
-    /// tests of the edge function, so the result is the exact integer bound (the estimate
-    /// only saves the cost of an i64 division; it never decides a pixel).
+    /// Per edge, two exact tests at the window's ends settle most edges without a division
+    /// (the window wholly inside the half-plane, or wholly outside). Otherwise the bound lies
+    /// strictly inside the window: it is estimated with one f64 division, clamped into the
+    /// window, and corrected by exact i64 tests, so the result is the exact integer bound (the
+    /// estimate only saves the cost of an i64 division; it never decides a pixel).
     #[inline]
     pub fn span(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
         let py = y * SUB + HALF;
         let (mut lo, mut hi) = (xlo, xhi);
+        if lo >= hi {
+            return (lo, lo);
+        }
         for i in 0..3 {
             let a = self.ea[i];
             // E(x) = a·(SUB·x + HALF) + b·py + c + bias ≥ 0, i.e. step·x + k ≥ 0
             let k = a * HALF + self.eb[i] * py + self.ec[i];
             let step = a * SUB;
+            let inside = |x: i64| step * x + k >= 0;
             if step > 0 {
-                // smallest x with step·x + k ≥ 0
-                let mut x = (-(k as f64) / step as f64) as i64;
-                while step * x + k < 0 {
+                // E rises with x: the span starts at the smallest x with E ≥ 0.
+                if inside(lo) {
+                    continue;
+                }
+                if !inside(hi - 1) {
+                    return (lo, lo);
+                }
+                // lo < bound ≤ hi − 1
+                let e = -(k as f64) / step as f64;
+                let mut x = e.clamp((lo + 1) as f64, (hi - 1) as f64) as i64;
+                while !inside(x) {
                     x += 1;
                 }
-                while step * (x - 1) + k >= 0 {
+                while inside(x - 1) {
                     x -= 1;
                 }
-                lo = lo.max(x);
+                lo = x;
             } else if step < 0 {
-                // largest x with step·x + k ≥ 0, plus one
-                let mut x = (k as f64 / -(step as f64)) as i64;
-                while step * x + k < 0 {
+                // E falls with x: the span ends after the largest x with E ≥ 0.
+                if inside(hi - 1) {
+                    continue;
+                }
+                if !inside(lo) {
+                    return (lo, lo);
+                }
+                // lo ≤ last < hi − 1
+                let e = k as f64 / -(step as f64);
+                let mut x = e.clamp(lo as f64, (hi - 2) as f64) as i64;
+                while !inside(x) {
                     x -= 1;
                 }
-                while step * (x + 1) + k >= 0 {
+                while inside(x + 1) {
                     x += 1;
                 }
-                hi = hi.min(x + 1);
+                hi = x + 1;
             } else if k < 0 {
-                return (0, 0);
-            }
-            if lo >= hi {
                 return (lo, lo);
             }
         }
@@ -299,6 +318,39 @@ mod tests {
                 assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
             }
         }
+    }
+
+    #[test]
+    fn spans_are_exactly_the_covered_centres() {
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        let mut rnd = move |n: i64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % n as u64) as i64
+        };
+        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
+        let mut rows = 0;
+        for case in 0..3000 {
+            // Sub-pixel vertices in a 40-pixel square, some snapped to centres and edges,
+            // some very thin or huge relative to the window.
+            let c = |r: &mut dyn FnMut(i64) -> i64| {
+                let v = r(40 * SUB);
+                if case % 3 == 0 { (v / SUB) * SUB + HALF } else { v }
+            };
+            let v = [vert(c(&mut rnd), c(&mut rnd)), vert(c(&mut rnd), c(&mut rnd)), vert(c(&mut rnd), c(&mut rnd))];
+            let Some(t) = setup_triangle(v, CullFace::None, FrontFace::Ccw, None, [-10, -10, 50, 50]) else { continue };
+            for y in -2..42 {
+                let (xlo, xhi) = (rnd(30) - 5, rnd(30) + 15);
+                let (lo, hi) = t.span(y, xlo, xhi);
+                for x in xlo - 2..xhi + 2 {
+                    let want = x >= xlo && x < xhi && t.covers(x, y);
+                    assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
+                }
+                rows += 1;
+            }
+        }
+        assert!(rows > 50_000);
     }
 
     #[test]
