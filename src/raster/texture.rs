@@ -487,6 +487,114 @@ impl Level {
         col: impl Fn(usize) -> usize,
         stpq: [[f32; 4]; 4],
     ) -> [f32; 4] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.pcf4_sse2(data, row, col, stpq)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.pcf4_lanes(data, row, col, stpq)
+        }
+    }
+
+    /// `pcf4_lanes` in SSE2 registers (part of every x86-64 CPU): the same IEEE operations per
+    /// lane — divisions, f32 → f64, the f64 products, floors and fractions, the 8-bit weights,
+    /// the comparisons and the bilinear blend in the same order — so the same bits. Where SSE's
+    /// min/max treat NaN or signed zeros differently from Rust's clamp, the lane is either
+    /// invalid (replaced by 1) or the value only enters a comparison that cannot tell them
+    /// apart (−0 ≤ d ⇔ 0 ≤ d); `four_lane_shadow_lookups_match_one_lane_lookups` checks both
+    /// this and the portable form against `shadow_proj`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn pcf4_sse2(
+        &self,
+        data: &[f32],
+        row: impl Fn(usize) -> usize,
+        col: impl Fn(usize) -> usize,
+        stpq: [[f32; 4]; 4],
+    ) -> [f32; 4] {
+        use std::arch::x86_64::*;
+        let (w, h) = (self.width, self.height);
+        // SAFETY: SSE2 is in the x86-64 baseline; every intrinsic below is SSE/SSE2 and works on
+        // registers only (no memory operands).
+        unsafe {
+            let lane = |k: usize| _mm_setr_ps(stpq[0][k], stpq[1][k], stpq[2][k], stpq[3][k]);
+            let (s, t, r, q) = (lane(0), lane(1), lane(2), lane(3));
+            let zero = _mm_setzero_ps();
+            let one = _mm_set1_ps(1.0);
+            // x − x is 0 exactly for finite x (NaN for ±∞ and NaN).
+            let finite = |x: __m128| _mm_cmpeq_ps(_mm_sub_ps(x, x), zero);
+            let valid = _mm_and_ps(
+                _mm_and_ps(_mm_cmpneq_ps(q, zero), finite(q)),
+                _mm_and_ps(_mm_and_ps(finite(s), finite(t)), finite(r)),
+            );
+            let reference = _mm_min_ps(_mm_max_ps(_mm_div_ps(r, q), zero), one);
+            // Texel coordinate − 0.5 in f64, clamped to [−2, size]; its floor and 8-bit weight.
+            // Returns both clamped texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge in f64,
+            // where they are exact) and the weights.
+            let axis = |u: __m128, n: usize| -> ([[usize; 4]; 2], __m128) {
+                let nn = _mm_set1_pd(n as f64);
+                let (half, lo_bound, unit) = (_mm_set1_pd(0.5), _mm_set1_pd(-2.0), _mm_set1_pd(1.0));
+                let (zero_d, last) = (_mm_setzero_pd(), _mm_set1_pd(n as f64 - 1.0));
+                let edge = |i: __m128d| _mm_cvttpd_epi32(_mm_min_pd(_mm_max_pd(i, zero_d), last));
+                let part = |p: __m128| -> (__m128i, __m128i, __m128) {
+                    let x = _mm_sub_pd(_mm_mul_pd(_mm_cvtps_pd(p), nn), half);
+                    let x = _mm_min_pd(_mm_max_pd(x, lo_bound), nn);
+                    let tr = _mm_cvtepi32_pd(_mm_cvttpd_epi32(x));
+                    let fl = _mm_sub_pd(tr, _mm_and_pd(_mm_cmpgt_pd(tr, x), unit));
+                    (edge(fl), edge(_mm_add_pd(fl, unit)), _mm_cvtpd_ps(_mm_sub_pd(x, fl)))
+                };
+                let (a_lo, b_lo, f_lo) = part(u);
+                let (a_hi, b_hi, f_hi) = part(_mm_movehl_ps(u, u));
+                let frac = _mm_movelh_ps(f_lo, f_hi);
+                let q256 = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_mul_ps(frac, _mm_set1_ps(256.0))));
+                let weight = _mm_mul_ps(q256, _mm_set1_ps(1.0 / 256.0));
+                let get = |lo: __m128i, hi: __m128i| {
+                    [
+                        _mm_cvtsi128_si32(lo) as usize,
+                        _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01>(lo)) as usize,
+                        _mm_cvtsi128_si32(hi) as usize,
+                        _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01>(hi)) as usize,
+                    ]
+                };
+                ([get(a_lo, a_hi), get(b_lo, b_hi)], weight)
+            };
+            let (ix, a) = axis(_mm_div_ps(s, q), w);
+            let (jy, b) = axis(_mm_div_ps(t, q), h);
+            let mut d = [[0f32; 4]; 4];
+            for l in 0..4 {
+                let (c0, c1) = (col(ix[0][l]), col(ix[1][l]));
+                let (r0, r1) = (row(jy[0][l]), row(jy[1][l]));
+                d[0][l] = data[r0 + c0];
+                d[1][l] = data[r0 + c1];
+                d[2][l] = data[r1 + c0];
+                d[3][l] = data[r1 + c1];
+            }
+            let v = |k: usize| {
+                let dk = _mm_setr_ps(d[k][0], d[k][1], d[k][2], d[k][3]);
+                _mm_and_ps(_mm_cmple_ps(reference, dk), one)
+            };
+            let (na, nb) = (_mm_sub_ps(one, a), _mm_sub_ps(one, b));
+            let bottom = _mm_add_ps(_mm_mul_ps(v(0), na), _mm_mul_ps(v(1), a));
+            let top = _mm_add_ps(_mm_mul_ps(v(2), na), _mm_mul_ps(v(3), a));
+            let f = _mm_add_ps(_mm_mul_ps(bottom, nb), _mm_mul_ps(top, b));
+            let out = _mm_or_ps(_mm_and_ps(valid, f), _mm_andnot_ps(valid, one));
+            let mut o = [0f32; 4];
+            _mm_storeu_ps(o.as_mut_ptr(), out);
+            o
+        }
+    }
+
+    /// The portable form of `pcf4` (and its reference on x86-64).
+    #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
+    #[inline(always)]
+    fn pcf4_lanes(
+        &self,
+        data: &[f32],
+        row: impl Fn(usize) -> usize,
+        col: impl Fn(usize) -> usize,
+        stpq: [[f32; 4]; 4],
+    ) -> [f32; 4] {
         let (w, h) = (self.width, self.height);
         let mut out = [0f32; 4];
         let mut valid = [false; 4];
@@ -727,6 +835,27 @@ mod tests {
                     if alive[l] {
                         let want = t.shadow_proj(s, c[l]);
                         assert_eq!(got[l].to_bits(), want.to_bits(), "case {case} lane {l}: {:?}", c[l]);
+                    }
+                }
+                // The portable lane form too (on x86-64 `shadow_proj4` runs the SSE2 one).
+                if case % samplers.len() == 0 {
+                    let base = &t.levels[0];
+                    let portable = match &base.data {
+                        Texels::Red(d) => base.pcf4_lanes(d, |j| j * w, |i| i, c),
+                        Texels::RedTiled { data, tiles_x, .. } => base.pcf4_lanes(
+                            data,
+                            |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
+                            |i| (i / TILE) * TILE_PIXELS + i % TILE,
+                            c,
+                        ),
+                        Texels::Rgba(_) => unreachable!(),
+                    };
+                    for l in 0..4 {
+                        assert_eq!(
+                            portable[l].to_bits(),
+                            t.shadow_proj(s, c[l]).to_bits(),
+                            "portable, case {case} lane {l}"
+                        );
                     }
                 }
             }
