@@ -205,17 +205,54 @@ fn window_poly<const V: usize>(
     Some((out, poly.n))
 }
 
+/// A shaded vertex prepared once for every triangle that shares it: whether its position is
+/// finite, its outcode, and — inside every plane — its window vertex. The same values the
+/// per-triangle path computes, so triangles assembled from either are identical.
+#[derive(Clone, Copy)]
+struct PreVertex<const V: usize> {
+    finite: bool,
+    code: u8,
+    win: Option<WinVert<V>>,
+}
+
+fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
+    if !o.position.iter().all(|c| c.is_finite()) {
+        return PreVertex { finite: false, code: 0, win: None };
+    }
+    let cv = to_clip(o);
+    let code = outcode(&cv.pos);
+    PreVertex { finite: true, code, win: if code == 0 { to_window(&cv, vp) } else { None } }
+}
+
 fn assemble_triangle<const V: usize>(
     tri: [&VsOut<V>; 3],
+    pre: Option<[&PreVertex<V>; 3]>,
     state: &RasterState,
     clamp: [i64; 4],
     flat_mask: u64,
     out: &mut Vec<Prim<V>>,
 ) -> bool {
+    let flat = tri[2].varyings;
+    if let Some(p) = pre {
+        // The prepared vertices decide the common cases exactly as the code below would.
+        if !(p[0].finite && p[1].finite && p[2].finite) {
+            return false;
+        }
+        if p[0].code & p[1].code & p[2].code != 0 {
+            return true;
+        }
+        if p[0].code | p[1].code | p[2].code == 0 && state.polygon_mode == state::PolygonMode::Fill {
+            let (Some(a), Some(b), Some(c)) = (p[0].win, p[1].win, p[2].win) else { return true };
+            if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
+                t.set_flat(flat_mask, &flat);
+                out.push(Prim::Tri(t));
+            }
+            return true;
+        }
+    }
     if tri.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
         return false;
     }
-    let flat = tri[2].varyings;
     let cv = [to_clip(tri[0]), to_clip(tri[1]), to_clip(tri[2])];
     let codes = [outcode(&cv[0].pos), outcode(&cv[1].pos), outcode(&cv[2].pos)];
     if codes[0] & codes[1] & codes[2] != 0 {
@@ -367,6 +404,15 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // list stays in submission order); a tile later walks the chunks in order. Keeping a
     // tile's primitives inside one chunk-sized array keeps the scan's reads in cache.
     let clamp = clamp_rect(fb, state);
+    // Shared vertices (a mesh uses each about six times) are divided and snapped once.
+    let pre: Option<Vec<PreVertex<V>>> =
+        (topology == Topology::Triangles && indices.len() >= 2 * outs.len()).then(|| {
+            if parallel && outs.len() >= 4096 {
+                outs.par_iter().map(|o| prepare(o, &state.viewport)).collect()
+            } else {
+                outs.iter().map(|o| prepare(o, &state.viewport)).collect()
+            }
+        });
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
@@ -377,6 +423,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             let ok = match topology {
                 Topology::Triangles => assemble_triangle(
                     [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
+                    pre.as_ref().map(|v| [&v[p[0] as usize], &v[p[1] as usize], &v[p[2] as usize]]),
                     state,
                     clamp,
                     VS::FLAT,
