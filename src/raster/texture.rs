@@ -125,7 +125,19 @@ fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
 /// Texel (i, j)'s place in a framebuffer's tile-major storage (target.rs).
 #[inline(always)]
 fn tiled_index(i: usize, j: usize, tiles_x: usize) -> usize {
-    ((j / TILE) * tiles_x + i / TILE) * TILE_PIXELS + (j % TILE) * TILE + i % TILE
+    tiled_row(j, tiles_x) + tiled_col(i)
+}
+
+/// The part of `tiled_index` that depends on the row only.
+#[inline(always)]
+fn tiled_row(j: usize, tiles_x: usize) -> usize {
+    (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE
+}
+
+/// The part of `tiled_index` that depends on the column only.
+#[inline(always)]
+fn tiled_col(i: usize) -> usize {
+    (i / TILE) * TILE_PIXELS + i % TILE
 }
 
 /// A float texture coordinate scaled to texels, made safe for integer conversion.
@@ -355,12 +367,9 @@ impl Texture {
             && matches!(s.compare, None | Some(CompareFunc::LessEqual));
         match (&base.data, fast) {
             (Texels::Red(t), true) => base.pcf4(t, |j| j * base.width, |i| i, stpq),
-            (Texels::RedTiled { data, tiles_x, .. }, true) => base.pcf4(
-                data,
-                |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
-                |i| (i / TILE) * TILE_PIXELS + i % TILE,
-                stpq,
-            ),
+            (Texels::RedTiled { data, tiles_x, .. }, true) => {
+                base.pcf4(data, |j| tiled_row(j, *tiles_x), tiled_col, stpq)
+            }
             _ => {
                 let mut out = [1.0; 4];
                 for l in 0..4 {
@@ -424,25 +433,22 @@ impl Level {
     /// rows and the two columns of the footprint.
     #[inline]
     fn shadow(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
+        let w = self.width;
         match &self.data {
-            Texels::Red(t) => self.shadow_in(t, |j| j * self.width, |i| i, s, uv, pass),
-            Texels::RedTiled { data, tiles_x, .. } => self.shadow_in(
-                data,
-                |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
-                |i| (i / TILE) * TILE_PIXELS + i % TILE,
-                s,
-                uv,
-                pass,
-            ),
-            Texels::Rgba(_) => self.shadow_rgba(s, uv, pass),
+            Texels::Red(t) => self.shadow_in(|k| t[k], |j| j * w, |i| i, s, uv, pass),
+            Texels::RedTiled { data, tiles_x, .. } => {
+                self.shadow_in(|k| data[k], |j| tiled_row(j, *tiles_x), tiled_col, s, uv, pass)
+            }
+            // Depth compared with an RGBA texture's red channel (rare: depth lives in R32F).
+            Texels::Rgba(t) => self.shadow_in(|k| t[k][0], |j| j * w, |i| i, s, uv, pass),
         }
     }
 
-    /// `shadow` on single-channel storage where texel (i, j) is `data[row(j) + col(i)]`.
+    /// `shadow` on storage where the compared value of texel (i, j) is `texel(row(j) + col(i))`.
     #[inline(always)]
     fn shadow_in(
         &self,
-        data: &[f32],
+        texel: impl Fn(usize) -> f32,
         row: impl Fn(usize) -> usize,
         col: impl Fn(usize) -> usize,
         s: &Sampler,
@@ -450,7 +456,7 @@ impl Level {
         pass: impl Fn(f32) -> bool,
     ) -> f32 {
         let (w, h) = (self.width, self.height);
-        let v = |r: usize, c: usize| if pass(data[r + c]) { 1.0f32 } else { 0.0 };
+        let v = |r: usize, c: usize| if pass(texel(r + c)) { 1.0f32 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
                 let i = wrap_index(floor_i64(scaled(uv[0], w)), w, s.wrap_s);
@@ -640,25 +646,6 @@ impl Level {
         }
         out
     }
-
-    /// The shadow comparison on an RGBA texture's red channel (rare: depth lives in R32F).
-    #[cold]
-    fn shadow_rgba(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
-        let v = |i: usize, j: usize| if pass(self.red(i, j)) { 1.0f32 } else { 0.0 };
-        match s.mag {
-            Filter::Nearest => {
-                let i = wrap_index(floor_i64(scaled(uv[0], self.width)), self.width, s.wrap_s);
-                let j = wrap_index(floor_i64(scaled(uv[1], self.height)), self.height, s.wrap_t);
-                v(i, j)
-            }
-            _ => {
-                let (t, a, b) = self.footprint(uv, s);
-                let bottom = v(t[0].0, t[0].1) * (1.0 - a) + v(t[1].0, t[1].1) * a;
-                let top = v(t[2].0, t[2].1) * (1.0 - a) + v(t[3].0, t[3].1) * a;
-                bottom * (1.0 - b) + top * b
-            }
-        }
-    }
 }
 
 fn check_size(width: usize, height: usize, n: usize) -> Result<(), String> {
@@ -753,21 +740,41 @@ mod tests {
         assert_eq!(t.shadow_proj(&l, [0.6, 0.5, 0.5, 0.0]), 1.0);
     }
 
+    /// A depth target filled with `depth(x, y)`, as the linear R32F texture of its read-back
+    /// and as the same target sampled in place.
+    fn depth_pair(w: usize, h: usize, depth: impl Fn(usize, usize) -> f32) -> (Texture, Texture) {
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let i = fb.index(x, y);
+                fb.depth[i] = depth(x, y);
+            }
+        }
+        fb.touch_all();
+        (Texture::r32f(w, h, &fb.read_depth(), false).unwrap(), Texture::from_depth_attachment(fb).unwrap())
+    }
+
+    #[test]
+    fn depth_compare_on_an_rgba_texture_reads_its_red_channel() {
+        let red: Vec<f32> = (0..64).map(|k| ((k * 37) % 64) as f32 / 63.0).collect();
+        let rgba: Vec<[u8; 4]> = red.iter().map(|&r| [(r * 255.0).round() as u8, 7, 200, 255]).collect();
+        let as_rgba = Texture::rgba8(8, 8, &rgba, false).unwrap();
+        let as_red = Texture::r32f(8, 8, &rgba.iter().map(|c| c[0] as f32 / 255.0).collect::<Vec<_>>(), false).unwrap();
+        for filter in [Filter::Nearest, Filter::Linear] {
+            let s = Sampler::shadow(filter);
+            for k in 0..400 {
+                let c = [(k % 23) as f32 / 20.0 - 0.05, (k % 19) as f32 / 17.0 - 0.05, (k % 7) as f32 / 6.0, 1.0];
+                assert_eq!(as_rgba.shadow_proj(&s, c).to_bits(), as_red.shadow_proj(&s, c).to_bits(), "{c:?}");
+            }
+        }
+    }
+
     #[test]
     fn depth_attachment_samples_as_its_read_back() {
         // 130×70 spans partial tiles on both axes: every lookup of the in-place (tiled) texture
         // must equal the same lookup on the linear read-back.
         let (w, h) = (130, 70);
-        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
-        for y in 0..h {
-            for x in 0..w {
-                let i = fb.index(x, y);
-                fb.depth[i] = ((x * 7 + y * 13) % 97) as f32 / 97.0;
-            }
-        }
-        fb.touch_all();
-        let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
-        let tiled = Texture::from_depth_attachment(fb).unwrap();
+        let (linear, tiled) = depth_pair(w, h, |x, y| ((x * 7 + y * 13) % 97) as f32 / 97.0);
         for filter in [Filter::Nearest, Filter::Linear] {
             let s = Sampler::shadow(filter);
             for k in 0..2000 {
@@ -789,16 +796,7 @@ mod tests {
     #[test]
     fn four_lane_shadow_lookups_match_one_lane_lookups() {
         let (w, h) = (70, 130);
-        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
-        for y in 0..h {
-            for x in 0..w {
-                let i = fb.index(x, y);
-                fb.depth[i] = ((x * 11 + y * 5) % 89) as f32 / 88.0;
-            }
-        }
-        fb.touch_all();
-        let linear = Texture::r32f(w, h, &fb.read_depth(), false).unwrap();
-        let tiled = Texture::from_depth_attachment(fb).unwrap();
+        let (linear, tiled) = depth_pair(w, h, |x, y| ((x * 11 + y * 5) % 89) as f32 / 88.0);
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut rnd = move || {
             seed ^= seed << 13;
@@ -842,12 +840,9 @@ mod tests {
                     let base = &t.levels[0];
                     let portable = match &base.data {
                         Texels::Red(d) => base.pcf4_lanes(d, |j| j * w, |i| i, c),
-                        Texels::RedTiled { data, tiles_x, .. } => base.pcf4_lanes(
-                            data,
-                            |j| (j / TILE) * tiles_x * TILE_PIXELS + (j % TILE) * TILE,
-                            |i| (i / TILE) * TILE_PIXELS + i % TILE,
-                            c,
-                        ),
+                        Texels::RedTiled { data, tiles_x, .. } => {
+                            base.pcf4_lanes(data, |j| tiled_row(j, *tiles_x), tiled_col, c)
+                        }
                         Texels::Rgba(_) => unreachable!(),
                     };
                     for l in 0..4 {
