@@ -223,6 +223,21 @@ fn early_and_late_tests_agree() {
     assert_eq!(a.read_rgba8(), b.read_rgba8());
     assert_eq!(a.read_stencil(), b.read_stencil());
     assert_eq!(a.read_depth(), b.read_depth());
+    // Without a stencil test the early path is the depth test alone: the same again, for
+    // every depth function, with and without depth writes.
+    for func in [CompareFunc::Less, CompareFunc::LessEqual, CompareFunc::Greater, CompareFunc::NotEqual] {
+        for write in [true, false] {
+            let mut st = RasterState::new(w, h).with_depth(func, write);
+            st.stencil_test = false;
+            let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+            a.clear_depth(0.6);
+            let mut b = a.clone();
+            draw(&mut a, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+            draw(&mut b, &st, &vs, &AttrFsLate, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+            assert_eq!(a.read_rgba8(), b.read_rgba8(), "{func:?} {write}");
+            assert_eq!(a.read_depth(), b.read_depth(), "{func:?} {write}");
+        }
+    }
 }
 
 /// Eye space: camera at the origin looking down −z. The floor y = −1 is a triangle with a

@@ -201,12 +201,31 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let zf = |v: f64| (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32;
     let z = [zf(zp[0]), zf(zp[1]), zf(zp[2]), zf(zp[3])];
     let mut alive = covered;
+    // The lanes' places in the tile (a quad never straddles a tile: both are aligned to even
+    // coordinates).
+    let base = r.local(xq, yq);
+    let at = [base, base + 1, base + TILE, base + TILE + 1];
     if !FS::DISCARDS {
-        for l in 0..4 {
-            if alive & (1 << l) != 0 {
-                let i = r.local(lanes[l].0, lanes[l].1);
-                if !tile.depth_stencil(i, state, tri.front, z[l]) {
-                    alive &= !(1 << l);
+        let stencil = state.stencil_test && tile.stencil.is_some();
+        match tile.depth.as_deref_mut() {
+            // The depth test alone (`depth_stencil` without a stencil to test or update).
+            Some(depth) if state.depth_test && !stencil => {
+                for l in 0..4 {
+                    if alive & (1 << l) != 0 {
+                        let d = &mut depth[at[l]];
+                        if !state.depth_func.test(z[l], *d) {
+                            alive &= !(1 << l);
+                        } else if state.depth_write {
+                            *d = z[l];
+                        }
+                    }
+                }
+            }
+            _ => {
+                for l in 0..4 {
+                    if alive & (1 << l) != 0 && !tile.depth_stencil(at[l], state, tri.front, z[l]) {
+                        alive &= !(1 << l);
+                    }
                 }
             }
         }
@@ -252,7 +271,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             continue;
         }
         let Some(c) = colors[l] else { continue };
-        let i = r.local(lanes[l].0, lanes[l].1);
+        let i = at[l];
         if FS::DISCARDS && !tile.depth_stencil(i, state, tri.front, z[l]) {
             continue;
         }
