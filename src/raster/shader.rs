@@ -122,15 +122,26 @@ pub trait FragmentShader<const V: usize>: Sync {
     /// bits (tests compare the two).
     #[inline]
     fn shade_quad(&self, quad: &Quad<V>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
-        let by_lane = quad.by_lane();
-        let mut out = [None; 4];
-        for l in 0..4 {
-            if alive[l] {
-                out[l] = self.shade(&quad.fragment(l, &by_lane));
-            }
-        }
-        out
+        shade_lanes(self, quad, alive)
     }
+}
+
+/// `shade` for each alive lane of a quad: `shade_quad`'s default, and the path an override
+/// falls back to for the configurations it does not write in lane arrays.
+#[inline]
+pub fn shade_lanes<const V: usize, FS: FragmentShader<V> + ?Sized>(
+    fs: &FS,
+    quad: &Quad<V>,
+    alive: [bool; 4],
+) -> [Option<[f32; 4]>; 4] {
+    let by_lane = quad.by_lane();
+    let mut out = [None; 4];
+    for l in 0..4 {
+        if alive[l] {
+            out[l] = fs.shade(&quad.fragment(l, &by_lane));
+        }
+    }
+    out
 }
 
 /// A fragment shader for targets without colour: never invoked when it cannot discard.

@@ -216,13 +216,8 @@ impl Texture {
 
     /// A single-channel float texture (the red channel; g = b = 0, a = 1 as GL's R32F reads).
     pub fn r32f(width: usize, height: usize, texels: &[f32], mipmaps: bool) -> Result<Texture, String> {
-        Texture::r32f_owned(width, height, texels.to_vec(), mipmaps)
-    }
-
-    /// The same, taking the texels without a copy (the shadow map's 2048² depth each frame).
-    pub fn r32f_owned(width: usize, height: usize, texels: Vec<f32>, mipmaps: bool) -> Result<Texture, String> {
         check_size(width, height, texels.len())?;
-        let base = Level { width, height, data: Texels::Red(texels) };
+        let base = Level { width, height, data: Texels::Red(texels.to_vec()) };
         Ok(Texture::with_chain(Format::R32F, base, mipmaps))
     }
 

@@ -181,14 +181,7 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
     fn shade_quad(&self, quad: &crate::raster::Quad<VARYINGS>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
         if self.texture.is_some() {
             // Textured objects (the bookshelf) take the per-lane path.
-            let by_lane = quad.by_lane();
-            let mut out = [None; 4];
-            for l in 0..4 {
-                if alive[l] {
-                    out[l] = self.shade(&quad.fragment(l, &by_lane));
-                }
-            }
-            return out;
+            return crate::raster::shader::shade_lanes(self, quad, alive);
         }
         let v = quad.varyings;
         let lookup = self.shadow_map.as_ref().map(|(t, s)| {
