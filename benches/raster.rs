@@ -48,7 +48,7 @@ impl FragmentShader<4> for PhongFs<'_> {
         Some([c, c, c, 1.0])
     }
     fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
-        let v = q.varyings;
+        let v = [q.varying(0), q.varying(1), q.varying(2)];
         let c = |l: usize| [v[0][l], v[1][l], v[2][l], 1.0];
         let lit = self.shadow.shadow_proj4(&self.sampler, [c(0), c(1), c(2), c(3)], alive);
         let out = |l: usize| {

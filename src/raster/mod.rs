@@ -242,7 +242,7 @@ fn assemble_triangle<const V: usize>(
             return true;
         }
         if p[0].code | p[1].code | p[2].code == 0 && state.polygon_mode == state::PolygonMode::Fill {
-            let (Some(a), Some(b), Some(c)) = (p[0].win, p[1].win, p[2].win) else { return true };
+            let (Some(a), Some(b), Some(c)) = (&p[0].win, &p[1].win, &p[2].win) else { return true };
             if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
                 t.set_flat(flat_mask, &flat);
                 out.push(Prim::Tri(t));
@@ -268,7 +268,7 @@ fn assemble_triangle<const V: usize>(
         ) else {
             return true;
         };
-        if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
+        if let Some(mut t) = setup_triangle([&a, &b, &c], state.cull, state.front_face, state.polygon_offset, clamp) {
             t.set_flat(flat_mask, &flat);
             out.push(Prim::Tri(t));
         }
@@ -286,10 +286,11 @@ fn assemble_triangle<const V: usize>(
     match state.polygon_mode {
         state::PolygonMode::Fill => {
             for k in 1..poly.len() - 1 {
-                let fan = [poly[0], poly[k], poly[k + 1]];
+                let fan = [&poly[0], &poly[k], &poly[k + 1]];
                 // Each fan triangle is set up with the polygon's facing; its own zero-area
                 // slivers are skipped.
-                if area2(&fan) == 0 || (area2(&fan) > 0) != (poly_area > 0) {
+                let a = setup::area2_of(fan[0], fan[1], fan[2]);
+                if a == 0 || (a > 0) != (poly_area > 0) {
                     continue;
                 }
                 if let Some(mut t) = setup_triangle(fan, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp) {
@@ -304,7 +305,7 @@ fn assemble_triangle<const V: usize>(
             // triangle, its r from its depths.
             let z_offset = state.polygon_offset.map_or(0.0, |o| {
                 let t = setup_triangle(
-                    [poly[0], poly[1], poly[2]],
+                    [&poly[0], &poly[1], &poly[2]],
                     CullFace::None,
                     FrontFace::Ccw,
                     None,

@@ -9,7 +9,7 @@
 
 use super::fragment::write_color;
 use super::setup::{Plane, Tri};
-use super::shader::{FragmentShader, Quad};
+use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
 
@@ -160,16 +160,6 @@ fn depth_rows<const V: usize>(
     }
 }
 
-/// A plane at the four lane centres of the quad whose lower-left pixel centre is offset
-/// (rx[0], ry[0]) from the origin: each lane gets exactly `Plane::at`'s c + dx·rx + dy·ry (the
-/// c + dx·rx shared by the lanes of a column is the same partial sum), in lane arrays the
-/// compiler can vectorise.
-#[inline(always)]
-fn at4(p: &Plane, rx: [f64; 2], ry: [f64; 2]) -> [f64; 4] {
-    let (a, b) = (p.c + p.dx * rx[0], p.c + p.dx * rx[1]);
-    [a + p.dy * ry[0], b + p.dy * ry[0], a + p.dy * ry[1], b + p.dy * ry[1]]
-}
-
 #[inline]
 fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
@@ -197,7 +187,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let rx = [xq as f64 + 0.5 - ox, (xq + 1) as f64 + 0.5 - ox];
     let ry = [yq as f64 + 0.5 - oy, (yq + 1) as f64 + 0.5 - oy];
     // `depth_at` for every lane (helpers' values are never used).
-    let zp = at4(&tri.z, rx, ry);
+    let zp = tri.z.at4(rx, ry);
     let zf = |v: f64| (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32;
     let z = [zf(zp[0]), zf(zp[1]), zf(zp[2]), zf(zp[3])];
     let mut alive = covered;
@@ -233,35 +223,20 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             return;
         }
     }
-    // GL/Vulkan's f = Σ(a_i f_i/w_i) / Σ(a_i/w_i), as the ratio of the two planes, for every
-    // lane (helpers too: they feed the derivatives); flat varyings from the provoking vertex.
-    let inv_w = at4(&tri.inv_w, rx, ry);
+    // The varyings are interpolated when the shader reads them (`Quad::varying`), from w
+    // at every lane (helpers too: they feed the derivatives).
+    let inv_w = tri.inv_w.at4(rx, ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
-    let mut vars = [[0f32; 4]; V];
-    let interp = |k: usize| {
-        let v = at4(&tri.var_w[k], rx, ry);
-        [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
-    };
-    if flat_mask == 0 {
-        // The common case, without a test per varying.
-        for k in 0..V {
-            vars[k] = interp(k);
-        }
-    } else {
-        for k in 0..V {
-            vars[k] = if flat_mask & (1 << k) != 0 { [tri.var_w[k].c as f32; 4] } else { interp(k) };
-        }
-    }
-    let q = Quad {
-        frag_coord: [
+    let q = Quad::interpolated(
+        [
             [lanes[0].0 as f32 + 0.5, lanes[0].1 as f32 + 0.5, z[0], inv_w[0] as f32],
             [lanes[1].0 as f32 + 0.5, lanes[1].1 as f32 + 0.5, z[1], inv_w[1] as f32],
             [lanes[2].0 as f32 + 0.5, lanes[2].1 as f32 + 0.5, z[2], inv_w[2] as f32],
             [lanes[3].0 as f32 + 0.5, lanes[3].1 as f32 + 0.5, z[3], inv_w[3] as f32],
         ],
-        front_facing: tri.front,
-        varyings: &vars,
-    };
+        tri.front,
+        Interpolant { planes: &tri.var_w, rx, ry, w, flat: flat_mask },
+    );
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.
     let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];

@@ -88,6 +88,16 @@ impl Plane {
     pub fn at(&self, rx: f64, ry: f64) -> f64 {
         self.c + self.dx * rx + self.dy * ry
     }
+
+    /// The plane at the four lane centres of the quad whose lower-left pixel centre is offset
+    /// (rx[0], ry[0]) from the origin: each lane gets exactly `at`'s c + dx·rx + dy·ry (the
+    /// c + dx·rx shared by the lanes of a column is the same partial sum), in lane arrays the
+    /// compiler can vectorise.
+    #[inline(always)]
+    pub fn at4(&self, rx: [f64; 2], ry: [f64; 2]) -> [f64; 4] {
+        let (a, b) = (self.c + self.dx * rx[0], self.c + self.dx * rx[1]);
+        [a + self.dy * ry[0], b + self.dy * ry[0], a + self.dy * ry[1], b + self.dy * ry[1]]
+    }
 }
 
 /// A triangle ready for scan conversion.
@@ -131,7 +141,12 @@ pub fn is_culled(area2: i64, cull: CullFace, front_face: FrontFace) -> (bool, bo
 
 #[inline]
 pub fn area2<const V: usize>(v: &[WinVert<V>; 3]) -> i64 {
-    (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y)
+    area2_of(&v[0], &v[1], &v[2])
+}
+
+#[inline]
+pub(crate) fn area2_of<const V: usize>(a: &WinVert<V>, b: &WinVert<V>, c: &WinVert<V>) -> i64 {
+    (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y)
 }
 
 /// GL's r for a 32-bit float depth buffer: 2^(e − 23), e the exponent of the largest |z| of
@@ -147,26 +162,25 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
 /// Builds a triangle from three window vertices in submission order. Returns None when culled
 /// or empty inside `clamp` ([x0, y0, x1, y1] pixels). Flat varyings are set afterwards
 /// (`Tri::set_flat`) from the provoking vertex.
+#[inline(always)]
 pub fn setup_triangle<const V: usize>(
-    v: [WinVert<V>; 3],
+    v: [&WinVert<V>; 3],
     cull: CullFace,
     front_face: FrontFace,
     offset: Option<PolygonOffset>,
     clamp: [i64; 4],
 ) -> Option<Tri<V>> {
-    let a2 = area2(&v);
+    let a2 = area2_of(v[0], v[1], v[2]);
     let (culled, front) = is_culled(a2, cull, front_face);
     if culled {
         return None;
     }
     // Counter-clockwise order, then rotated so the lowest (y, then x) vertex comes first: the
-    // same triangle gives the same setup whatever its winding or first vertex.
-    let mut v = v;
-    if a2 < 0 {
-        v.swap(1, 2);
-    }
+    // same triangle gives the same setup whatever its winding or first vertex. (References
+    // are reordered, not the vertices: with their varyings they are large.)
+    let v = if a2 < 0 { [v[0], v[2], v[1]] } else { v };
     let first = (0..3).min_by_key(|&i| (v[i].y, v[i].x)).unwrap_or(0);
-    v.rotate_left(first);
+    let v = [v[first], v[(first + 1) % 3], v[(first + 2) % 3]];
     let area = a2.abs();
 
     let mut ea = [0i64; 3];
@@ -339,7 +353,11 @@ mod tests {
                 if case % 3 == 0 { (v / SUB) * SUB + HALF } else { v }
             };
             let v = [vert(c(&mut rnd), c(&mut rnd)), vert(c(&mut rnd), c(&mut rnd)), vert(c(&mut rnd), c(&mut rnd))];
-            let Some(t) = setup_triangle(v, CullFace::None, FrontFace::Ccw, None, [-10, -10, 50, 50]) else { continue };
+            let Some(t) =
+                setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, [-10, -10, 50, 50])
+            else {
+                continue;
+            };
             for y in -2..42 {
                 let (xlo, xhi) = (rnd(30) - 5, rnd(30) + 15);
                 let (lo, hi) = t.span(y, xlo, xhi);

@@ -9,6 +9,8 @@
 //! finite differences across the quad (GLSL's dFdxFine/dFdyFine). Shaders are pure functions,
 //! so not computing a helper lane's colour — it is never written — is the same as running it.
 
+use super::setup::Plane;
+
 /// What a vertex shader produces.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VsOut<const V: usize> {
@@ -70,25 +72,76 @@ impl<const V: usize> Fragment<'_, V> {
     }
 }
 
-/// The four fragments of a 2×2 quad, lanes in `Fragment::quad`'s order, varyings stored by
-/// varying (four lanes each: the shape lane-array shaders read).
+/// The four fragments of a 2×2 quad, lanes in `Fragment::quad`'s order, varyings read by
+/// varying (four lanes each: the shape lane-array shaders compute in).
+///
+/// Varyings are computed when read: a quad from the rasterizer holds the triangle's planes
+/// and evaluates varying k for its four lanes in `varying(k)` (the same operations as
+/// interpolating every varying up front, so the same bits), so a shader pays only for the
+/// varyings it reads on the path it takes. Read each varying once and keep it.
 #[derive(Clone, Copy, Debug)]
 pub struct Quad<'a, const V: usize> {
     /// gl_FragCoord of each lane.
     pub frag_coord: [[f32; 4]; 4],
     pub front_facing: bool,
-    /// varyings[k][l]: varying k at lane l.
-    pub varyings: &'a [[f32; 4]; V],
+    varyings: Varyings<'a, V>,
 }
 
-impl<const V: usize> Quad<'_, V> {
+#[derive(Clone, Copy, Debug)]
+enum Varyings<'a, const V: usize> {
+    /// varyings[k][l]: varying k at lane l.
+    Values(&'a [[f32; 4]; V]),
+    Planes(Interpolant<'a, V>),
+}
+
+/// A triangle's varying planes at one quad: the lane offsets from the triangle's origin and
+/// each lane's w = 1 / (1/w plane).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Interpolant<'a, const V: usize> {
+    pub planes: &'a [Plane; V],
+    pub rx: [f64; 2],
+    pub ry: [f64; 2],
+    pub w: [f64; 4],
+    /// Bit k: varying k is flat, its value the plane's c.
+    pub flat: u64,
+}
+
+impl<'a, const V: usize> Quad<'a, V> {
+    /// A quad with its varyings given: `varyings[k][l]` is varying k at lane l.
+    pub fn new(frag_coord: [[f32; 4]; 4], front_facing: bool, varyings: &'a [[f32; 4]; V]) -> Self {
+        Quad { frag_coord, front_facing, varyings: Varyings::Values(varyings) }
+    }
+
+    pub(crate) fn interpolated(frag_coord: [[f32; 4]; 4], front_facing: bool, planes: Interpolant<'a, V>) -> Self {
+        Quad { frag_coord, front_facing, varyings: Varyings::Planes(planes) }
+    }
+
+    /// Varying k at the four lanes. From the rasterizer: GL/Vulkan's perspective-correct
+    /// f = Σ(a_i f_i/w_i) / Σ(a_i/w_i), as the f/w plane times the lane's w (helpers too:
+    /// they feed the derivatives); a flat varying is the provoking vertex's value.
+    #[inline(always)]
+    pub fn varying(&self, k: usize) -> [f32; 4] {
+        match &self.varyings {
+            Varyings::Values(v) => v[k],
+            Varyings::Planes(p) => {
+                if p.flat & (1 << k) != 0 {
+                    return [p.planes[k].c as f32; 4];
+                }
+                let v = p.planes[k].at4(p.rx, p.ry);
+                let w = p.w;
+                [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
+            }
+        }
+    }
+
     /// The varyings by lane (`Fragment::quad`'s layout).
     #[inline]
     pub fn by_lane(&self) -> [[f32; V]; 4] {
         let mut out = [[0f32; V]; 4];
         for k in 0..V {
+            let v = self.varying(k);
             for l in 0..4 {
-                out[l][k] = self.varyings[k][l];
+                out[l][k] = v[l];
             }
         }
         out

@@ -183,12 +183,14 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
             // Textured objects (the bookshelf) take the per-lane path.
             return crate::raster::shader::shade_lanes(self, quad, alive);
         }
-        let v = quad.varyings;
+        // Each varying is interpolated where it is first needed: the shadow coordinate only
+        // when shadow-mapped, vEye and vNormal only where some lane's specular is used.
         let lookup = self.shadow_map.as_ref().map(|(t, s)| {
-            let c = |q: usize| [v[2][q], v[3][q], v[4][q], v[5][q]];
+            let v = [quad.varying(2), quad.varying(3), quad.varying(4), quad.varying(5)];
+            let c = |q: usize| [v[0][q], v[1][q], v[2][q], v[3][q]];
             t.shadow_proj4(s, [c(0), c(1), c(2), c(3)], alive)
         });
-        let c = self.fig9_quad(lookup, v);
+        let c = self.fig9_quad(lookup, quad);
         [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
     }
 }
@@ -206,7 +208,7 @@ impl HybridFs<'_> {
     /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
     /// its two branches as selects.
     #[inline(always)]
-    fn fig9_quad(&self, lookup: Option<L4>, v: &[L4; VARYINGS]) -> [[f32; 4]; 4] {
+    fn fig9_quad(&self, lookup: Option<L4>, quad: &crate::raster::Quad<VARYINGS>) -> [[f32; 4]; 4] {
         let shadow = match lookup {
             Some(s) => lanes(|q| s[q] * 0.4),
             None => [0.4; 4],
@@ -220,7 +222,8 @@ impl HybridFs<'_> {
         if lit.iter().any(|&x| x != 0.0) {
             let l = self.light_eye;
             let i = [-l[0], -l[1], -l[2]];
-            let (n, e) = ([v[9], v[10], v[11]], [v[6], v[7], v[8]]);
+            let v = |k: usize| quad.varying(k);
+            let (n, e) = ([v(9), v(10), v(11)], [v(6), v(7), v(8)]);
             // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
             let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
             let r =
@@ -234,11 +237,12 @@ impl HybridFs<'_> {
             });
         }
         let ls = self.light_specular;
+        let color = [quad.varying(12), quad.varying(13), quad.varying(14)];
         let mut out = [[0f32; 4]; 4];
         for q in 0..4 {
             for k in 0..3 {
                 let spec = if lit[q] != 0.0 { p[q] * ms[k] } else { 0.0 };
-                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + v[12 + k][q]);
+                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + color[k][q]);
             }
             out[q][3] = 1.0;
         }
@@ -303,7 +307,7 @@ mod tests {
             for k in 0..VARYINGS {
                 by_var[k] = [v[0][k], v[1][k], v[2][k], v[3][k]];
             }
-            let q = Quad { frag_coord: [[0.5; 4]; 4], front_facing: true, varyings: &by_var };
+            let q = Quad::new([[0.5; 4]; 4], true, &by_var);
             assert_eq!(q.by_lane(), v);
             let got = fs.shade_quad(&q, alive);
             for lane in 0..4 {
