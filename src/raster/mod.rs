@@ -13,6 +13,7 @@
 
 pub mod clip;
 pub mod fragment;
+pub mod lanes;
 pub mod line;
 pub mod scan;
 pub mod setup;

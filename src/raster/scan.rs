@@ -106,9 +106,11 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         let lo = spans.iter().filter(|s| s.0 < s.1).map(|s| s.0).min();
         let hi = spans.iter().filter(|s| s.0 < s.1).map(|s| s.1).max();
         if let (Some(lo), Some(hi)) = (lo, hi) {
+            // Empty when either row's span is (an empty span is some (l, l)).
+            let full = (spans[0].0.max(spans[1].0), spans[0].1.min(spans[1].1));
             let mut xq = lo & !1;
             while xq < hi {
-                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, &spans);
+                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, &spans, full);
                 xq += 2;
             }
         }
@@ -171,14 +173,21 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     xq: i64,
     yq: i64,
     spans: &[(i64, i64); 2],
+    full: (i64, i64),
 ) {
     let inside = |x: i64, s: (i64, i64)| x >= s.0 && x < s.1;
     // Lane masks are bits of one integer, not [bool; 4]: four byte stores read back as one
     // word stall store forwarding, which cost half of this function on small triangles.
-    let covered = inside(xq, spans[0]) as u32
-        | (inside(xq + 1, spans[0]) as u32) << 1
-        | (inside(xq, spans[1]) as u32) << 2
-        | (inside(xq + 1, spans[1]) as u32) << 3;
+    // `full` is the range of xq whose quads both spans cover whole (the inner quads of a
+    // large triangle), where the per-lane tests would all pass.
+    let covered = if xq >= full.0 && xq + 2 <= full.1 {
+        0b1111
+    } else {
+        inside(xq, spans[0]) as u32
+            | (inside(xq + 1, spans[0]) as u32) << 1
+            | (inside(xq, spans[1]) as u32) << 2
+            | (inside(xq + 1, spans[1]) as u32) << 3
+    };
     if covered == 0 {
         return;
     }
@@ -198,17 +207,26 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     if !FS::DISCARDS {
         let stencil = state.stencil_test && tile.stencil.is_some();
         match tile.depth.as_deref_mut() {
-            // The depth test alone (`depth_stencil` without a stencil to test or update).
+            // The depth test alone (`depth_stencil` without a stencil to test or update), for
+            // the four lanes at once and without branches: every lane is tested, a lane that
+            // fails or is not covered gets its own depth written back (a no-op: this thread
+            // owns the tile).
             Some(depth) if state.depth_test && !stencil => {
-                for l in 0..4 {
-                    if alive & (1 << l) != 0 {
-                        let d = &mut depth[at[l]];
-                        if !state.depth_func.test(z[l], *d) {
-                            alive &= !(1 << l);
-                        } else if state.depth_write {
-                            *d = z[l];
-                        }
-                    }
+                let q = &mut depth[base..base + TILE + 2];
+                let d = [q[0], q[1], q[TILE], q[TILE + 1]];
+                let f = state.depth_func;
+                let pass = f.test(z[0], d[0]) as u32
+                    | (f.test(z[1], d[1]) as u32) << 1
+                    | (f.test(z[2], d[2]) as u32) << 2
+                    | (f.test(z[3], d[3]) as u32) << 3;
+                alive &= pass;
+                if state.depth_write && alive != 0 {
+                    let pick = |l: usize| if alive & (1 << l) != 0 { z[l] } else { d[l] };
+                    let (p0, p1, p2, p3) = (pick(0), pick(1), pick(2), pick(3));
+                    q[0] = p0;
+                    q[1] = p1;
+                    q[TILE] = p2;
+                    q[TILE + 1] = p3;
                 }
             }
             _ => {

@@ -140,6 +140,33 @@ fn tiled_col(i: usize) -> usize {
     (i / TILE) * TILE_PIXELS + i % TILE
 }
 
+/// Where a single-channel level keeps texel (i, j): `data[row(j) + col(i)]`.
+#[derive(Clone, Copy, Debug)]
+enum Layout {
+    /// Row-major, `width` texels a row.
+    Rows { width: usize },
+    /// A framebuffer's tile-major storage (`tiled_index`).
+    Tiles { tiles_x: usize },
+}
+
+impl Layout {
+    #[inline(always)]
+    fn row(self, j: usize) -> usize {
+        match self {
+            Layout::Rows { width } => j * width,
+            Layout::Tiles { tiles_x } => tiled_row(j, tiles_x),
+        }
+    }
+
+    #[inline(always)]
+    fn col(self, i: usize) -> usize {
+        match self {
+            Layout::Rows { .. } => i,
+            Layout::Tiles { .. } => tiled_col(i),
+        }
+    }
+}
+
 /// A float texture coordinate scaled to texels, made safe for integer conversion.
 #[inline]
 fn scaled(u: f32, n: usize) -> f64 {
@@ -350,10 +377,13 @@ impl Texture {
         }
     }
 
-    /// shadow2DProj for the four lanes of a quad (`alive` marks the lanes whose result is
-    /// used): per lane exactly `shadow_proj`'s result. The shadow sampler every renderer uses —
-    /// LINEAR (PCF), CLAMP_TO_EDGE, LEQUAL on an R32F texture — runs in lane arrays; any other
-    /// sampler goes lane by lane.
+    /// shadow2DProj for the four lanes of a quad, the coordinates by component as a quad's
+    /// varyings come (`stpq[0]` is s at the four lanes, … `stpq[3]` is q; `alive` marks the
+    /// lanes whose result is used): per lane exactly `shadow_proj`'s result. The shadow sampler
+    /// every renderer uses — LINEAR (PCF), CLAMP_TO_EDGE, LEQUAL on an R32F texture — runs in
+    /// lane arrays (inlined into the shader: handing the lanes over through memory cost more
+    /// than the lookup); any other sampler goes lane by lane.
+    #[inline(always)]
     pub fn shadow_proj4(&self, s: &Sampler, stpq: [[f32; 4]; 4], alive: [bool; 4]) -> [f32; 4] {
         let base = &self.levels[0];
         let fast = s.mag != Filter::Nearest
@@ -361,20 +391,24 @@ impl Texture {
             && s.wrap_t == Wrap::ClampToEdge
             && matches!(s.compare, None | Some(CompareFunc::LessEqual));
         match (&base.data, fast) {
-            (Texels::Red(t), true) => base.pcf4(t, |j| j * base.width, |i| i, stpq),
+            (Texels::Red(t), true) => base.pcf4(t, Layout::Rows { width: base.width }, stpq),
             (Texels::RedTiled { data, tiles_x, .. }, true) => {
-                base.pcf4(data, |j| tiled_row(j, *tiles_x), tiled_col, stpq)
+                base.pcf4(data, Layout::Tiles { tiles_x: *tiles_x }, stpq)
             }
-            _ => {
-                let mut out = [1.0; 4];
-                for l in 0..4 {
-                    if alive[l] {
-                        out[l] = self.shadow_proj(s, stpq[l]);
-                    }
-                }
-                out
+            _ => self.shadow_proj_lanes(s, stpq, alive),
+        }
+    }
+
+    /// `shadow_proj4` lane by lane.
+    #[inline(never)]
+    fn shadow_proj_lanes(&self, s: &Sampler, stpq: [[f32; 4]; 4], alive: [bool; 4]) -> [f32; 4] {
+        let mut out = [1.0; 4];
+        for l in 0..4 {
+            if alive[l] {
+                out[l] = self.shadow_proj(s, [stpq[0][l], stpq[1][l], stpq[2][l], stpq[3][l]]);
             }
         }
+        out
     }
 
     /// The depth attachment of `fb` as an R32F texture without mipmaps, sampled in place (the
@@ -481,20 +515,14 @@ impl Level {
     /// with q = 0 or a non-finite coordinate are computed on sanitised values and then replaced
     /// by shadow_proj's 1.
     #[inline(always)]
-    fn pcf4(
-        &self,
-        data: &[f32],
-        row: impl Fn(usize) -> usize,
-        col: impl Fn(usize) -> usize,
-        stpq: [[f32; 4]; 4],
-    ) -> [f32; 4] {
+    fn pcf4(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         #[cfg(target_arch = "x86_64")]
         {
-            self.pcf4_sse2(data, row, col, stpq)
+            self.pcf4_sse2(data, layout, stpq)
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            self.pcf4_lanes(data, row, col, stpq)
+            self.pcf4_lanes(data, layout, stpq)
         }
     }
 
@@ -507,19 +535,23 @@ impl Level {
     /// this and the portable form against `shadow_proj`.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn pcf4_sse2(
-        &self,
-        data: &[f32],
-        row: impl Fn(usize) -> usize,
-        col: impl Fn(usize) -> usize,
-        stpq: [[f32; 4]; 4],
-    ) -> [f32; 4] {
+    fn pcf4_sse2(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         use std::arch::x86_64::*;
         let (w, h) = (self.width, self.height);
-        // SAFETY: SSE2 is in the x86-64 baseline; every intrinsic below is SSE/SSE2 and works on
-        // registers only (no memory operands).
+        // Texel addresses are computed in 32-bit lanes with 16-bit multiplies (below), exact
+        // while sizes and tile counts stay under 2^15; every address lies in 0..=last, so one
+        // check of `last` makes all the loads below in bounds.
+        let last = layout.row(h - 1) + layout.col(w - 1);
+        if w >= 1 << 15 || h >= 1 << 15 || last >= data.len() {
+            return self.pcf4_lanes(data, layout, stpq);
+        }
+        const _: () = assert!(TILE == 64 && TILE_PIXELS == 4096, "the shifts below are TILE's");
+        // SAFETY: SSE2 is in the x86-64 baseline; the intrinsics below are SSE/SSE2, their
+        // loads read the four f32 of each `stpq[k]`, and the unchecked loads read data[k] for
+        // addresses k ≤ last < data.len():
+        // the texel indices are clamped to [0, w − 1] × [0, h − 1], where row and col rise.
         unsafe {
-            let lane = |k: usize| _mm_setr_ps(stpq[0][k], stpq[1][k], stpq[2][k], stpq[3][k]);
+            let lane = |k: usize| _mm_loadu_ps(stpq[k].as_ptr());
             let (s, t, r, q) = (lane(0), lane(1), lane(2), lane(3));
             let zero = _mm_setzero_ps();
             let one = _mm_set1_ps(1.0);
@@ -532,8 +564,8 @@ impl Level {
             let reference = _mm_min_ps(_mm_max_ps(_mm_div_ps(r, q), zero), one);
             // Texel coordinate − 0.5 in f64, clamped to [−2, size]; its floor and 8-bit weight.
             // Returns both clamped texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge in f64,
-            // where they are exact) and the weights.
-            let axis = |u: __m128, n: usize| -> ([[usize; 4]; 2], __m128) {
+            // where they are exact) as four i32 lanes each, and the weights.
+            let axis = |u: __m128, n: usize| -> (__m128i, __m128i, __m128) {
                 let nn = _mm_set1_pd(n as f64);
                 let (half, lo_bound, unit) = (_mm_set1_pd(0.5), _mm_set1_pd(-2.0), _mm_set1_pd(1.0));
                 let (zero_d, last) = (_mm_setzero_pd(), _mm_set1_pd(n as f64 - 1.0));
@@ -550,34 +582,37 @@ impl Level {
                 let frac = _mm_movelh_ps(f_lo, f_hi);
                 let q256 = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_mul_ps(frac, _mm_set1_ps(256.0))));
                 let weight = _mm_mul_ps(q256, _mm_set1_ps(1.0 / 256.0));
-                let get = |lo: __m128i, hi: __m128i| {
-                    [
-                        _mm_cvtsi128_si32(lo) as usize,
-                        _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01>(lo)) as usize,
-                        _mm_cvtsi128_si32(hi) as usize,
-                        _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01>(hi)) as usize,
-                    ]
-                };
-                ([get(a_lo, a_hi), get(b_lo, b_hi)], weight)
+                (_mm_unpacklo_epi64(a_lo, a_hi), _mm_unpacklo_epi64(b_lo, b_hi), weight)
             };
-            let (ix, a) = axis(_mm_div_ps(s, q), w);
-            let (jy, b) = axis(_mm_div_ps(t, q), h);
-            let mut d = [[0f32; 4]; 4];
-            for l in 0..4 {
-                let (c0, c1) = (col(ix[0][l]), col(ix[1][l]));
-                let (r0, r1) = (row(jy[0][l]), row(jy[1][l]));
-                d[0][l] = data[r0 + c0];
-                d[1][l] = data[r0 + c1];
-                d[2][l] = data[r1 + c0];
-                d[3][l] = data[r1 + c1];
-            }
-            let v = |k: usize| {
-                let dk = _mm_setr_ps(d[k][0], d[k][1], d[k][2], d[k][3]);
-                _mm_and_ps(_mm_cmple_ps(reference, dk), one)
+            let (i0, i1, a) = axis(_mm_div_ps(s, q), w);
+            let (j0, j1, b) = axis(_mm_div_ps(t, q), h);
+            // `Layout::row` and `Layout::col` on four lanes: madd_epi16 of (v, 0) pairs with
+            // (m, 0) pairs is v·m for v, m < 2^15.
+            let low6 = _mm_set1_epi32(TILE as i32 - 1);
+            let row = |j: __m128i| match layout {
+                Layout::Rows { width } => _mm_madd_epi16(j, _mm_set1_epi32(width as i32)),
+                Layout::Tiles { tiles_x } => _mm_add_epi32(
+                    _mm_slli_epi32::<12>(_mm_madd_epi16(_mm_srli_epi32::<6>(j), _mm_set1_epi32(tiles_x as i32))),
+                    _mm_slli_epi32::<6>(_mm_and_si128(j, low6)),
+                ),
             };
+            let col = |i: __m128i| match layout {
+                Layout::Rows { .. } => i,
+                Layout::Tiles { .. } => {
+                    _mm_add_epi32(_mm_slli_epi32::<12>(_mm_srli_epi32::<6>(i)), _mm_and_si128(i, low6))
+                }
+            };
+            let (c0, c1, r0, r1) = (col(i0), col(i1), row(j0), row(j1));
+            let fetch = |addr: __m128i| {
+                let mut k = [0i32; 4];
+                _mm_storeu_si128(k.as_mut_ptr() as *mut __m128i, addr);
+                let d = |l: usize| *data.get_unchecked(k[l] as usize);
+                _mm_setr_ps(d(0), d(1), d(2), d(3))
+            };
+            let v = |addr: __m128i| _mm_and_ps(_mm_cmple_ps(reference, fetch(addr)), one);
             let (na, nb) = (_mm_sub_ps(one, a), _mm_sub_ps(one, b));
-            let bottom = _mm_add_ps(_mm_mul_ps(v(0), na), _mm_mul_ps(v(1), a));
-            let top = _mm_add_ps(_mm_mul_ps(v(2), na), _mm_mul_ps(v(3), a));
+            let bottom = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r0, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r0, c1)), a));
+            let top = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r1, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r1, c1)), a));
             let f = _mm_add_ps(_mm_mul_ps(bottom, nb), _mm_mul_ps(top, b));
             let out = _mm_or_ps(_mm_and_ps(valid, f), _mm_andnot_ps(valid, one));
             let mut o = [0f32; 4];
@@ -589,19 +624,14 @@ impl Level {
     /// The portable form of `pcf4` (and its reference on x86-64).
     #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
     #[inline(always)]
-    fn pcf4_lanes(
-        &self,
-        data: &[f32],
-        row: impl Fn(usize) -> usize,
-        col: impl Fn(usize) -> usize,
-        stpq: [[f32; 4]; 4],
-    ) -> [f32; 4] {
+    fn pcf4_lanes(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
+        let (row, col) = (|j| layout.row(j), |i| layout.col(i));
         let (w, h) = (self.width, self.height);
         let mut out = [0f32; 4];
         let mut valid = [false; 4];
         let (mut x, mut y, mut reference) = ([0f64; 4], [0f64; 4], [0f32; 4]);
         for l in 0..4 {
-            let c = stpq[l];
+            let c = [stpq[0][l], stpq[1][l], stpq[2][l], stpq[3][l]];
             let q = c[3];
             valid[l] = q != 0.0 && c[0].is_finite() && c[1].is_finite() && c[2].is_finite() && q.is_finite();
             reference[l] = (c[2] / q).clamp(0.0, 1.0);
@@ -821,9 +851,11 @@ mod tests {
                 }
             }
             let alive = [true, case % 2 == 0, true, case % 3 == 0];
+            // c[l] is lane l's (s, t, r, q); the four-lane forms take them by component.
+            let by_component = [0, 1, 2, 3].map(|k| [c[0][k], c[1][k], c[2][k], c[3][k]]);
             for t in [&linear, &tiled] {
                 let s = &samplers[case % samplers.len()];
-                let got = t.shadow_proj4(s, c, alive);
+                let got = t.shadow_proj4(s, by_component, alive);
                 for l in 0..4 {
                     if alive[l] {
                         let want = t.shadow_proj(s, c[l]);
@@ -834,9 +866,9 @@ mod tests {
                 if case % samplers.len() == 0 {
                     let base = &t.levels[0];
                     let portable = match &base.data {
-                        Texels::Red(d) => base.pcf4_lanes(d, |j| j * w, |i| i, c),
+                        Texels::Red(d) => base.pcf4_lanes(d, Layout::Rows { width: w }, by_component),
                         Texels::RedTiled { data, tiles_x, .. } => {
-                            base.pcf4_lanes(data, |j| tiled_row(j, *tiles_x), tiled_col, c)
+                            base.pcf4_lanes(data, Layout::Tiles { tiles_x: *tiles_x }, by_component)
                         }
                         Texels::Rgba(_) => unreachable!(),
                     };

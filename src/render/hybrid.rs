@@ -11,6 +11,7 @@
 
 use glam::{DMat3, DMat4, DVec3};
 
+use crate::raster::lanes::{F4, M4};
 use crate::raster::texture::{Sampler, Texture};
 use crate::raster::{Fragment, FragmentShader, VertexShader, VsOut};
 
@@ -140,7 +141,8 @@ pub fn fig9(
     // if (calcSpecular && shadow.r == 0.4 && frontMaterial.specular.r > 0.1)
     //     specular0 = pow(max(dot(vEye, reflectVec0), 0.0), 64) * frontMaterial.specular.rgb;
     if calc_specular && shadow == 0.4 && material_specular[0] > 0.1 {
-        let p = crate::math::powi_f32(dot3(v_eye, reflect_vec0).max(0.0), 64);
+        // max as GLSL's select (x > 0 ? x : 0), the form the quad shader's lanes compute
+        let p = crate::math::powi_f32(crate::math::max_sel(dot3(v_eye, reflect_vec0), 0.0), 64);
         specular0 = [p * material_specular[0], p * material_specular[1], p * material_specular[2]];
     }
     // fragColor.rgb = (lightDimming + shadow) * (specular0 * light0.specular.rgb + vertexColor * surfaceColor.rgb);
@@ -178,6 +180,9 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
         ))
     }
 
+    // Inlined into the rasterizer's quad loop: the quad's values then stay in registers
+    // (handed over through memory, their wide reloads stalled on the narrow stores).
+    #[inline(always)]
     fn shade_quad(&self, quad: &crate::raster::Quad<VARYINGS>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
         if self.texture.is_some() {
             // Textured objects (the bookshelf) take the per-lane path.
@@ -186,67 +191,52 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
         // Each varying is interpolated where it is first needed: the shadow coordinate only
         // when shadow-mapped, vEye and vNormal only where some lane's specular is used.
         let lookup = self.shadow_map.as_ref().map(|(t, s)| {
-            let v = [quad.varying(2), quad.varying(3), quad.varying(4), quad.varying(5)];
-            let c = |q: usize| [v[0][q], v[1][q], v[2][q], v[3][q]];
-            t.shadow_proj4(s, [c(0), c(1), c(2), c(3)], alive)
+            t.shadow_proj4(s, [quad.varying(2), quad.varying(3), quad.varying(4), quad.varying(5)], alive)
         });
         let c = self.fig9_quad(lookup, quad);
         [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
     }
 }
 
-/// Four lanes of f32, one per fragment of a quad.
-type L4 = [f32; 4];
-
-#[inline(always)]
-fn lanes(f: impl Fn(usize) -> f32) -> L4 {
-    [f(0), f(1), f(2), f(3)]
-}
-
 impl HybridFs<'_> {
-    /// `fig9` for the four lanes of a quad, in lane arrays: per lane the same operations in the
+    /// `fig9` for the four lanes of a quad, in `F4` lanes: per lane the same operations in the
     /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
     /// its two branches as selects.
     #[inline(always)]
-    fn fig9_quad(&self, lookup: Option<L4>, quad: &crate::raster::Quad<VARYINGS>) -> [[f32; 4]; 4] {
+    fn fig9_quad(&self, lookup: Option<[f32; 4]>, quad: &crate::raster::Quad<VARYINGS>) -> [[f32; 4]; 4] {
         let shadow = match lookup {
-            Some(s) => lanes(|q| s[q] * 0.4),
-            None => [0.4; 4],
+            Some(s) => F4::new(s) * 0.4,
+            None => F4::splat(0.4),
         };
         let ms = self.material_specular;
         let spec_on = self.calc_specular && ms[0] > 0.1;
-        let lit = lanes(|q| (spec_on && shadow[q] == 0.4) as u32 as f32);
+        let lit = M4::from_bits(if spec_on { 0b1111 } else { 0 }) & shadow.eq(F4::splat(0.4));
         // The reflection and the power only where some lane's specular term is used (a matte
-        // object or a quad wholly in shadow skips them; their values would be discarded).
-        let mut p = [0f32; 4];
-        if lit.iter().any(|&x| x != 0.0) {
+        // object or a quad wholly in shadow skips them, and their varyings are not read).
+        let mut p = F4::splat(0.0);
+        if lit.any() {
             let l = self.light_eye;
             let i = [-l[0], -l[1], -l[2]];
-            let v = |k: usize| quad.varying(k);
+            let v = |k: usize| F4::new(quad.varying(k));
             let (n, e) = ([v(9), v(10), v(11)], [v(6), v(7), v(8)]);
             // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
-            let d = lanes(|q| 2.0 * (n[0][q] * i[0] + n[1][q] * i[1] + n[2][q] * i[2]));
-            let r =
-                [lanes(|q| i[0] - d[q] * n[0][q]), lanes(|q| i[1] - d[q] * n[1][q]), lanes(|q| i[2] - d[q] * n[2][q])];
-            let len = lanes(|q| (r[0][q] * r[0][q] + r[1][q] * r[1][q] + r[2][q] * r[2][q]).sqrt());
-            let unit = |k: usize| lanes(|q| if len[q] > 0.0 { r[k][q] / len[q] } else { r[k][q] });
+            let d = 2.0 * (n[0] * i[0] + n[1] * i[1] + n[2] * i[2]);
+            let r = [i[0] - d * n[0], i[1] - d * n[1], i[2] - d * n[2]];
+            let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            let positive = len.gt(F4::splat(0.0));
+            let unit = |k: usize| positive.select(r[k] / len, r[k]);
             let rn = [unit(0), unit(1), unit(2)];
-            p = lanes(|q| {
-                let c = e[0][q] * rn[0][q] + e[1][q] * rn[1][q] + e[2][q] * rn[2][q];
-                crate::math::powi_f32(c.max(0.0), 64)
-            });
+            p = (e[0] * rn[0] + e[1] * rn[1] + e[2] * rn[2]).max(F4::splat(0.0)).powi(64);
         }
         let ls = self.light_specular;
-        let color = [quad.varying(12), quad.varying(13), quad.varying(14)];
-        let mut out = [[0f32; 4]; 4];
-        for q in 0..4 {
-            for k in 0..3 {
-                let spec = if lit[q] != 0.0 { p[q] * ms[k] } else { 0.0 };
-                out[q][k] = (0.6 + shadow[q]) * (spec * ls[k] + color[k][q]);
-            }
-            out[q][3] = 1.0;
-        }
-        out
+        let dim = 0.6 + shadow;
+        let zero = F4::splat(0.0);
+        // (`array::map` is avoided here: it is not inlined.)
+        let channel =
+            |k: usize| (dim * (lit.select(p * ms[k], zero) * ls[k] + F4::new(quad.varying(12 + k)))).to_array();
+        let c = [channel(0), channel(1), channel(2)];
+        let lane = |q: usize| [c[0][q], c[1][q], c[2][q], 1.0];
+        [lane(0), lane(1), lane(2), lane(3)]
     }
 }
 

@@ -1,0 +1,58 @@
+//! The rasterizer benchmark's workloads on one thread, for profiles and instruction counts
+//! (the criterion bench `benches/raster.rs` is the speed check; this is the magnifying glass):
+//!
+//!     cargo build --release --example raster_profile
+//!     valgrind --tool=cachegrind --cache-sim=no target/release/examples/raster_profile c 1
+//!     valgrind --tool=cachegrind --cache-sim=no target/release/examples/raster_profile c 3
+//!
+//! Half the difference of the two counts is one draw (the rest is set-up). Workloads: `a`
+//! (100K small triangles), `b` (depth-only fill at 2048²), `c` (Phong + PCF, full screen).
+
+#[path = "../benches/workloads/mod.rs"]
+mod workloads;
+
+use prtref::raster::*;
+use workloads::*;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let which = args.next().unwrap_or_else(|| "c".into());
+    let n: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1);
+    let (w, h) = (1280usize, 720usize);
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+    let t = std::time::Instant::now();
+    match which.as_str() {
+        "a" => {
+            let (verts, idx) = small_triangles(w, h);
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            for _ in 0..n {
+                fb.clear_depth(1.0);
+                draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, Exec::Serial).unwrap();
+            }
+        }
+        "b" => {
+            let mut fb = Framebuffer::new(2048, 2048, Attachments::DEPTH).unwrap();
+            let st = RasterState::new(2048, 2048).with_depth(CompareFunc::Less, true);
+            let (qv, qi) = quad(0.0);
+            for _ in 0..n {
+                fb.clear_depth(1.0);
+                draw(&mut fb, &st, &PassVs, &NoColor, &qv, &qi, Topology::Triangles, Exec::Serial).unwrap();
+            }
+        }
+        "c" => {
+            let shadow = ramp_shadow_map();
+            let fs = phong(&shadow);
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            let (qv, qi) = quad(0.0);
+            for _ in 0..n {
+                fb.clear_depth(1.0);
+                draw(&mut fb, &st, &PassVs, &fs, &qv, &qi, Topology::Triangles, Exec::Serial).unwrap();
+            }
+        }
+        other => {
+            eprintln!("raster_profile: unknown workload {other:?} (a, b or c)");
+            std::process::exit(2);
+        }
+    }
+    println!("{which}: {:.2} ms per draw", t.elapsed().as_secs_f64() * 1000.0 / n.max(1) as f64);
+}
