@@ -97,6 +97,40 @@ fn prefetch<T>(p: &T) {
     let _ = p;
 }
 
+/// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
+/// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
+/// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
+/// the threads on the kernel's locks). Only capacity is reused, never contents, so nothing
+/// here can change an image. At most `POOL_MAX` buffers are kept.
+mod pool {
+    use std::any::Any;
+    use std::sync::Mutex;
+
+    const POOL_MAX: usize = 256;
+    static POOL: Mutex<Vec<Box<dyn Any + Send>>> = Mutex::new(Vec::new());
+
+    /// An empty vector, with the capacity of a returned one of its type if any.
+    pub fn take<T: Send + 'static>() -> Vec<T> {
+        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+        match pool.iter().rposition(|b| b.is::<Vec<T>>()) {
+            Some(i) => *pool.swap_remove(i).downcast::<Vec<T>>().expect("checked by is"),
+            None => Vec::new(),
+        }
+    }
+
+    /// Returns a vector's storage for a later `take` (its elements are dropped now).
+    pub fn give<T: Send + 'static>(mut v: Vec<T>) {
+        v.clear();
+        if v.capacity() == 0 {
+            return;
+        }
+        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+        if pool.len() < POOL_MAX {
+            pool.push(Box::new(v));
+        }
+    }
+}
+
 /// A chunk of set-up primitives with its per-tile lists in CSR form.
 struct Batch<const V: usize> {
     prims: Vec<Prim<V>>,
@@ -115,7 +149,8 @@ impl<const V: usize> Batch<V> {
     }
 
     fn bin(prims: Vec<Prim<V>>, non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
-        let mut offsets = vec![0u32; tx * ty + 1];
+        let mut offsets = pool::take::<u32>();
+        offsets.resize(tx * ty + 1, 0);
         for p in &prims {
             let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
             for y in ys {
@@ -127,8 +162,10 @@ impl<const V: usize> Batch<V> {
         for t in 0..tx * ty {
             offsets[t + 1] += offsets[t];
         }
-        let mut fill = offsets.clone();
-        let mut list = vec![0u32; offsets[tx * ty] as usize];
+        let mut fill = pool::take::<u32>();
+        fill.extend_from_slice(&offsets);
+        let mut list = pool::take::<u32>();
+        list.resize(offsets[tx * ty] as usize, 0);
         for (i, p) in prims.iter().enumerate() {
             let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
             for y in ys {
@@ -139,6 +176,7 @@ impl<const V: usize> Batch<V> {
                 }
             }
         }
+        pool::give(fill);
         Batch { prims, non_finite, offsets, list }
     }
 
@@ -386,13 +424,14 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // referenced vertex is shaded where it is used instead of shading the whole buffer (the
     // shader is a pure function, so the outputs are the same).
     let sparse = indices.len() < vertices.len();
-    let outs: Vec<VsOut<V>> = if sparse {
-        indices.iter().map(|&i| vs.shade(&vertices[i as usize])).collect()
+    let mut outs: Vec<VsOut<V>> = pool::take();
+    if sparse {
+        outs.extend(indices.iter().map(|&i| vs.shade(&vertices[i as usize])));
     } else if parallel && vertices.len() >= 4096 {
-        vertices.par_iter().map(|v| vs.shade(v)).collect()
+        vertices.par_iter().map(|v| vs.shade(v)).collect_into_vec(&mut outs);
     } else {
-        vertices.iter().map(|v| vs.shade(v)).collect()
-    };
+        outs.extend(vertices.iter().map(|v| vs.shade(v)));
+    }
     let sequential: Vec<u32>;
     let indices = if sparse {
         sequential = (0..indices.len() as u32).collect();
@@ -409,17 +448,20 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // Shared vertices (a mesh uses each about six times) are divided and snapped once.
     let pre: Option<Vec<PreVertex<V>>> =
         (topology == Topology::Triangles && indices.len() >= 2 * outs.len()).then(|| {
+            let mut pre = pool::take();
             if parallel && outs.len() >= 4096 {
-                outs.par_iter().map(|o| prepare(o, &state.viewport)).collect()
+                outs.par_iter().map(|o| prepare(o, &state.viewport)).collect_into_vec(&mut pre);
             } else {
-                outs.iter().map(|o| prepare(o, &state.viewport)).collect()
+                pre.extend(outs.iter().map(|o| prepare(o, &state.viewport)));
             }
+            pre
         });
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
     let process = |idx: &[u32]| -> Batch<V> {
-        let mut prims = Vec::with_capacity(idx.len() / per);
+        let mut prims = pool::take();
+        prims.reserve(idx.len() / per);
         let mut bad = 0;
         for p in idx.chunks_exact(per) {
             let ok = match topology {
@@ -451,7 +493,19 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         non_finite: batches.iter().map(|b| b.non_finite).sum(),
         rasterized: batches.iter().map(|b| b.prims.len()).sum(),
     };
+    let recycle = |batches: Vec<Batch<V>>, outs, pre| {
+        for b in batches {
+            pool::give(b.prims);
+            pool::give(b.offsets);
+            pool::give(b.list);
+        }
+        pool::give::<VsOut<V>>(outs);
+        if let Some(p) = pre {
+            pool::give::<PreVertex<V>>(p);
+        }
+    };
     if stats.rasterized == 0 {
+        recycle(batches, outs, pre);
         return Ok(stats);
     }
 
@@ -488,5 +542,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     } else {
         tiles.into_iter().enumerate().for_each(run_tile);
     }
+    recycle(batches, outs, pre);
     Ok(stats)
 }
