@@ -8,10 +8,10 @@ mod workloads;
 use prtref::raster::*;
 use workloads::*;
 
-/// `PhongFs` without its `shade_quad`: the rasterizer's default runs `shade` per lane.
-struct PerLane<'a>(PhongFs<'a>);
+/// A shader without its `shade_quad`: the rasterizer's default runs `shade` per lane.
+struct PerLane<F>(F);
 
-impl FragmentShader<4> for PerLane<'_> {
+impl<F: FragmentShader<4>> FragmentShader<4> for PerLane<F> {
     fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
         self.0.shade(f)
     }
@@ -49,4 +49,13 @@ fn phong_quad_form_matches_its_fragment_form() {
         lit += quad_form.iter().filter(|c| f32::from_bits(c[0]) > 0.0).count();
     }
     assert!(lit > w * h, "the workloads should shade most pixels ({lit})");
+}
+
+#[test]
+fn flat_quad_form_matches_its_fragment_form() {
+    let (w, h) = (160, 90);
+    let (verts, idx) = small_triangles(w, h);
+    let quad_form = render(&FlatFs, &verts, &idx, w, h);
+    assert_eq!(quad_form, render(&PerLane(FlatFs), &verts, &idx, w, h));
+    assert!(quad_form.iter().filter(|c| c[3] == 1f32.to_bits()).count() > w * h / 2);
 }

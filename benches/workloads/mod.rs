@@ -18,10 +18,18 @@ impl VertexShader<4> for PassVs {
     }
 }
 
+/// The trivial shader: (v0, v1, 0.5, 1), also in quad form (the two varyings it reads, and
+/// no others, interpolated for the quad).
 pub struct FlatFs;
 impl FragmentShader<4> for FlatFs {
     fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
         Some([f.varyings[0], f.varyings[1], 0.5, 1.0])
+    }
+    #[inline(always)]
+    fn shade_quad(&self, q: &Quad<4>, _alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        let (r, g) = (q.varying(0), q.varying(1));
+        let lane = |i: usize| Some([r[i], g[i], 0.5, 1.0]);
+        [lane(0), lane(1), lane(2), lane(3)]
     }
 }
 

@@ -106,11 +106,23 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         let lo = spans.iter().filter(|s| s.0 < s.1).map(|s| s.0).min();
         let hi = spans.iter().filter(|s| s.0 < s.1).map(|s| s.1).max();
         if let (Some(lo), Some(hi)) = (lo, hi) {
-            // Empty when either row's span is (an empty span is some (l, l)).
-            let full = (spans[0].0.max(spans[1].0), spans[0].1.min(spans[1].1));
+            // Each row's span as bits of the tile's 64 columns (TILE = 64): a quad's lane mask
+            // is then two bits of each row, without a comparison per lane.
+            const _: () = assert!(TILE == 64);
+            let bits = |s: (i64, i64)| -> u64 {
+                let n = s.1 - s.0;
+                if n <= 0 {
+                    0
+                } else if n >= 64 {
+                    !0
+                } else {
+                    ((1u64 << n) - 1) << (s.0 - r.x0)
+                }
+            };
+            let rows_bits = [bits(spans[0]), bits(spans[1])];
             let mut xq = lo & !1;
             while xq < hi {
-                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, &spans, full);
+                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, rows_bits);
                 xq += 2;
             }
         }
@@ -172,22 +184,13 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     flat_mask: u64,
     xq: i64,
     yq: i64,
-    spans: &[(i64, i64); 2],
-    full: (i64, i64),
+    rows_bits: [u64; 2],
 ) {
-    let inside = |x: i64, s: (i64, i64)| x >= s.0 && x < s.1;
     // Lane masks are bits of one integer, not [bool; 4]: four byte stores read back as one
     // word stall store forwarding, which cost half of this function on small triangles.
-    // `full` is the range of xq whose quads both spans cover whole (the inner quads of a
-    // large triangle), where the per-lane tests would all pass.
-    let covered = if xq >= full.0 && xq + 2 <= full.1 {
-        0b1111
-    } else {
-        inside(xq, spans[0]) as u32
-            | (inside(xq + 1, spans[0]) as u32) << 1
-            | (inside(xq, spans[1]) as u32) << 2
-            | (inside(xq + 1, spans[1]) as u32) << 3
-    };
+    // The quad's columns are bits c and c + 1 of its rows' masks (c even, so both in range).
+    let c = (xq - r.x0) as u32;
+    let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
     if covered == 0 {
         return;
     }
