@@ -101,7 +101,7 @@ pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
             return;
         }
         let zf = a.z + t * (b.z - a.z) + line.z_offset;
-        let z = (if zf.is_nan() { 0.0 } else { zf.clamp(0.0, 1.0) }) as f32;
+        let z = super::scan::clamp_depth(zf);
         let i = r.local(x, y);
         let iw = a.inv_w + t * (b.inv_w - a.inv_w);
         let mut var = [0f32; V];

@@ -17,8 +17,16 @@ use super::target::{TILE, TileMut};
 /// depth range [0, 1] (only polygon offset or rounding can leave it) and stored as f32.
 #[inline]
 pub fn depth_at(z: &Plane, rx: f64, ry: f64) -> f32 {
-    let v = z.at(rx, ry);
-    (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32
+    clamp_depth(z.at(rx, ry))
+}
+
+/// A depth clamped to [0, 1] as f32, NaN (and −0) to +0: written as two selects, the form
+/// maxpd/minpd compute, so every path — one fragment, a quad, a vectorised depth-only row —
+/// gives the same bits on every machine (f64::max/min may return either zero for ±0).
+#[inline(always)]
+pub fn clamp_depth(v: f64) -> f32 {
+    let v = if v > 0.0 { v } else { 0.0 };
+    (if v < 1.0 { v } else { 1.0 }) as f32
 }
 
 pub(crate) struct TileRect {
@@ -159,16 +167,14 @@ fn depth_rows<const V: usize>(
         // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), and so is adding a
         // whole k < 2^31 to it: rx below is the value `depth_at` computes for pixel lo + k.
         // The loop is written branch-free (a select, not a conditional store) over an integer
-        // counter, so that it vectorises; max/min map NaN to 0 as `depth_at` does.
+        // counter, so that it vectorises.
         let dyry = z.dy * (y as f64 + 0.5 - oy);
         let start = r.local(lo, y);
         let row = &mut depth[start..start + (hi - lo) as usize];
         let rx0 = lo as f64 + 0.5 - ox;
         for (k, d) in row.iter_mut().enumerate() {
             let rx = rx0 + (k as i32) as f64;
-            let v = z.c + z.dx * rx + dyry;
-            #[allow(clippy::manual_clamp)] // clamp would keep NaN; max/min map it to 0
-            let zf = v.max(0.0).min(1.0) as f32;
+            let zf = clamp_depth(z.c + z.dx * rx + dyry);
             *d = if test(zf, *d) { zf } else { *d };
         }
     }
@@ -200,8 +206,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let ry = [yq as f64 + 0.5 - oy, (yq + 1) as f64 + 0.5 - oy];
     // `depth_at` for every lane (helpers' values are never used).
     let zp = tri.z.at4(rx, ry);
-    let zf = |v: f64| (if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }) as f32;
-    let z = [zf(zp[0]), zf(zp[1]), zf(zp[2]), zf(zp[3])];
+    let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
     let mut alive = covered;
     // The lanes' places in the tile (a quad never straddles a tile: both are aligned to even
     // coordinates).
@@ -262,6 +267,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     // what shading each lane just before its own test gives.
     let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
     let colors = fs.shade_quad(&q, lanes_alive);
+    let all_channels = state.color_mask == [true; 4];
     for l in 0..4 {
         if alive & (1 << l) == 0 {
             continue;
@@ -272,7 +278,8 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             continue;
         }
         if let Some(col) = tile.color.as_deref_mut() {
-            write_color(&mut col[i], c, state.color_mask);
+            let dst = &mut col[i];
+            if all_channels { *dst = c } else { write_color(dst, c, state.color_mask) }
         }
     }
 }

@@ -538,11 +538,11 @@ impl Level {
     fn pcf4_sse2(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         use std::arch::x86_64::*;
         let (w, h) = (self.width, self.height);
-        // Texel addresses are computed in 32-bit lanes with 16-bit multiplies (below), exact
-        // while sizes and tile counts stay under 2^15; every address lies in 0..=last, so one
-        // check of `last` makes all the loads below in bounds.
+        // Texel addresses are computed in 32-bit lanes with 16-bit multiplies and clamps
+        // (below), exact for sizes up to 2^14 (MAX_SIZE); every address lies in 0..=last, so
+        // one check of `last` makes all the loads below in bounds.
         let last = layout.row(h - 1) + layout.col(w - 1);
-        if w >= 1 << 15 || h >= 1 << 15 || last >= data.len() {
+        if w > 1 << 14 || h > 1 << 14 || last >= data.len() {
             return self.pcf4_lanes(data, layout, stpq);
         }
         const _: () = assert!(TILE == 64 && TILE_PIXELS == 4096, "the shifts below are TILE's");
@@ -565,24 +565,29 @@ impl Level {
             // Texel coordinate − 0.5 in f64, clamped to [−2, size]; its floor and 8-bit weight.
             // Returns both clamped texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge in f64,
             // where they are exact) as four i32 lanes each, and the weights.
+            // The edge clamps run on the i32 floors with 16-bit max/min: every value lies in
+            // [−2, size + 1] ⊂ [−2^15, 2^15), where a lane's two 16-bit halves clamp to the
+            // same result as the 32-bit value would (a negative value's halves are both < 0).
             let axis = |u: __m128, n: usize| -> (__m128i, __m128i, __m128) {
-                let nn = _mm_set1_pd(n as f64);
+                let nf = n as u32 as f64;
+                let nn = _mm_set1_pd(nf);
                 let (half, lo_bound, unit) = (_mm_set1_pd(0.5), _mm_set1_pd(-2.0), _mm_set1_pd(1.0));
-                let (zero_d, last) = (_mm_setzero_pd(), _mm_set1_pd(n as f64 - 1.0));
-                let edge = |i: __m128d| _mm_cvttpd_epi32(_mm_min_pd(_mm_max_pd(i, zero_d), last));
-                let part = |p: __m128| -> (__m128i, __m128i, __m128) {
+                let part = |p: __m128| -> (__m128i, __m128) {
                     let x = _mm_sub_pd(_mm_mul_pd(_mm_cvtps_pd(p), nn), half);
                     let x = _mm_min_pd(_mm_max_pd(x, lo_bound), nn);
                     let tr = _mm_cvtepi32_pd(_mm_cvttpd_epi32(x));
                     let fl = _mm_sub_pd(tr, _mm_and_pd(_mm_cmpgt_pd(tr, x), unit));
-                    (edge(fl), edge(_mm_add_pd(fl, unit)), _mm_cvtpd_ps(_mm_sub_pd(x, fl)))
+                    (_mm_cvttpd_epi32(fl), _mm_cvtpd_ps(_mm_sub_pd(x, fl)))
                 };
-                let (a_lo, b_lo, f_lo) = part(u);
-                let (a_hi, b_hi, f_hi) = part(_mm_movehl_ps(u, u));
+                let (i_lo, f_lo) = part(u);
+                let (i_hi, f_hi) = part(_mm_movehl_ps(u, u));
+                let floor = _mm_unpacklo_epi64(i_lo, i_hi);
+                let (zero_i, last) = (_mm_setzero_si128(), _mm_set1_epi32(n as i32 - 1));
+                let edge = |i: __m128i| _mm_min_epi16(_mm_max_epi16(i, zero_i), last);
                 let frac = _mm_movelh_ps(f_lo, f_hi);
                 let q256 = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_mul_ps(frac, _mm_set1_ps(256.0))));
                 let weight = _mm_mul_ps(q256, _mm_set1_ps(1.0 / 256.0));
-                (_mm_unpacklo_epi64(a_lo, a_hi), _mm_unpacklo_epi64(b_lo, b_hi), weight)
+                (edge(floor), edge(_mm_add_epi32(floor, _mm_set1_epi32(1))), weight)
             };
             let (i0, i1, a) = axis(_mm_div_ps(s, q), w);
             let (j0, j1, b) = axis(_mm_div_ps(t, q), h);
