@@ -56,6 +56,34 @@ impl TileRect {
     }
 }
 
+/// The spans of rows y0..y1 of a triangle in one tile, taken in order: walked (`SpanWalker`:
+/// one division per edge, then integer steps) when the triangle has many rows here, each
+/// row's `Tri::span` (exact end tests, rarely a division) when it has few — the walker's set-up
+/// costs more than a few rows of `span`. Both give the same spans (tested).
+enum Rows {
+    Walk(super::setup::SpanWalker),
+    Each { x0: i64, x1: i64 },
+}
+
+/// Rows from which walking pays for its set-up.
+const WALK_MIN_ROWS: i64 = 8;
+
+impl Rows {
+    #[inline]
+    fn new<const V: usize>(tri: &Tri<V>, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
+        if y1 - y0 >= WALK_MIN_ROWS { Rows::Walk(tri.spans_from(y0, x0, x1)) } else { Rows::Each { x0, x1 } }
+    }
+
+    /// Row y's span; rows must come in order from y0.
+    #[inline]
+    fn next<const V: usize>(&mut self, tri: &Tri<V>, y: i64) -> (i64, i64) {
+        match self {
+            Rows::Walk(w) => w.next_row(),
+            Rows::Each { x0, x1 } => tri.span(y, *x0, *x1),
+        }
+    }
+}
+
 pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,
@@ -92,8 +120,9 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
             }
             return;
         }
+        let mut rows = Rows::new(tri, y0, y1, x0, x1);
         for y in y0..y1 {
-            let (lo, hi) = tri.span(y, x0, x1);
+            let (lo, hi) = rows.next(tri, y);
             let ry = y as f64 + 0.5 - oy;
             for x in lo..hi {
                 let i = r.local(x, y);
@@ -104,12 +133,14 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         return;
     }
 
+    let mut walk = Rows::new(tri, y0, y1, x0, x1);
     let mut yq = y0 & !1;
     while yq < y1 {
         let rows = [yq, yq + 1];
         let mut spans = [(0i64, 0i64); 2];
         for (j, &y) in rows.iter().enumerate() {
-            spans[j] = if y >= y0 && y < y1 { tri.span(y, x0, x1) } else { (0, 0) };
+            // Rows y0, y0 + 1, … in order, as `Rows` takes them.
+            spans[j] = if y >= y0 && y < y1 { walk.next(tri, y) } else { (0, 0) };
         }
         let lo = spans.iter().filter(|s| s.0 < s.1).map(|s| s.0).min();
         let hi = spans.iter().filter(|s| s.0 < s.1).map(|s| s.1).max();
@@ -159,8 +190,9 @@ fn depth_rows<const V: usize>(
     }
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     let z = &tri.z;
+    let mut rows = Rows::new(tri, y0, y1, x0, x1);
     for y in y0..y1 {
-        let (lo, hi) = tri.span(y, x0, x1);
+        let (lo, hi) = rows.next(tri, y);
         if lo >= hi {
             continue;
         }

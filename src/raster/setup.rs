@@ -313,10 +313,123 @@ impl<const V: usize> Tri<V> {
         (lo, hi)
     }
 
+    /// `span` for the rows y0, y0 + 1, … in turn (`SpanWalker::next_row`): the same spans, with
+    /// each edge's bound found once at y0 and then carried to the next row in exact integer
+    /// steps, as a scanline rasterizer walks its edges (a triangle several rows tall needs no
+    /// division per row).
+    #[inline]
+    pub fn spans_from(&self, y0: i64, xlo: i64, xhi: i64) -> SpanWalker {
+        let py = y0 * SUB + HALF;
+        let mut edges = [EdgeWalk::default(); 3];
+        for i in 0..3 {
+            let a = self.ea[i];
+            // E at pixel x of row y0 is step·x + k; one row up adds dk.
+            let (step, k, dk) = (a * SUB, a * HALF + self.eb[i] * py + self.ec[i], self.eb[i] * SUB);
+            edges[i] = if step > 0 {
+                // First covered x: ⌈−k/step⌉ = ⌊(−k + step − 1)/step⌋.
+                EdgeWalk::new(Bound::Low, -k + step - 1, -dk, step)
+            } else if step < 0 {
+                // Last covered x: ⌊k/−step⌋.
+                EdgeWalk::new(Bound::High, k, dk, -step)
+            } else {
+                EdgeWalk { bound: Bound::Level, q: k, dq: dk, ..EdgeWalk::default() }
+            };
+        }
+        SpanWalker { edges, xlo, xhi }
+    }
+
     /// Whether the centre of pixel (x, y) is covered: the per-pixel form of `span`, for tests.
     pub fn covers(&self, x: i64, y: i64) -> bool {
         let (px, py) = (x * SUB + HALF, y * SUB + HALF);
         (0..3).all(|i| self.ea[i] * px + self.eb[i] * py + self.ec[i] >= 0)
+    }
+}
+
+/// The spans of consecutive rows of one triangle (`Tri::spans_from`).
+pub struct SpanWalker {
+    edges: [EdgeWalk; 3],
+    xlo: i64,
+    xhi: i64,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum Bound {
+    /// The edge's x bound is where the span starts (E rises with x).
+    Low,
+    /// … where it ends (E falls with x).
+    High,
+    /// E is constant along the row: all or nothing (q holds E, dq its step).
+    #[default]
+    Level,
+}
+
+/// ⌊M/D⌋ of an edge's row-linear numerator M (D > 0) as quotient and remainder, stepped per
+/// row by ⌊dM/D⌋ and dM mod D with a carry: exact integers throughout.
+#[derive(Clone, Copy, Debug, Default)]
+struct EdgeWalk {
+    bound: Bound,
+    q: i64,
+    r: i64,
+    d: i64,
+    dq: i64,
+    dr: i64,
+}
+
+/// ⌊m/d⌋ and m mod d for d > 0: an f64 estimate (m, d < 2^53 are exact in f64, the quotient
+/// off by at most one) corrected by exact tests.
+#[inline]
+fn floor_div(m: i64, d: i64) -> (i64, i64) {
+    let mut q = floor_i64(m as f64 / d as f64);
+    let mut r = m - q * d;
+    while r < 0 {
+        q -= 1;
+        r += d;
+    }
+    while r >= d {
+        q += 1;
+        r -= d;
+    }
+    (q, r)
+}
+
+impl EdgeWalk {
+    #[inline]
+    fn new(bound: Bound, m: i64, dm: i64, d: i64) -> EdgeWalk {
+        let (q, r) = floor_div(m, d);
+        let (dq, dr) = floor_div(dm, d);
+        EdgeWalk { bound, q, r, d, dq, dr }
+    }
+}
+
+impl EdgeWalk {
+    /// One row up: M += dM, its quotient and remainder carried (a level edge's q is E itself).
+    #[inline(always)]
+    fn step(&mut self) {
+        self.q += self.dq;
+        if self.bound != Bound::Level {
+            self.r += self.dr;
+            let carry = (self.r >= self.d) as i64;
+            self.r -= carry * self.d;
+            self.q += carry;
+        }
+    }
+}
+
+impl SpanWalker {
+    /// The current row's span (as `Tri::span` gives it), then one row up.
+    #[inline]
+    pub fn next_row(&mut self) -> (i64, i64) {
+        let (mut lo, mut hi) = (self.xlo, self.xhi);
+        let mut empty = false;
+        for e in &mut self.edges {
+            match e.bound {
+                Bound::Low => lo = lo.max(e.q),
+                Bound::High => hi = hi.min(e.q + 1),
+                Bound::Level => empty |= e.q < 0,
+            }
+            e.step();
+        }
+        if empty || lo >= hi { (self.xlo, self.xlo) } else { (lo, hi) }
     }
 }
 
@@ -369,6 +482,75 @@ mod tests {
             }
         }
         assert!(rows > 50_000);
+    }
+
+    /// The walker against `span`, row by row, over random windows and runs of rows, on
+    /// triangles of every shape: sub-pixel vertices (whose edge remainders meet the carry
+    /// exactly now and then — the case a walker gets wrong by one), long thin slivers, and
+    /// vertices on pixel centres.
+    #[test]
+    fn walked_spans_are_the_spans() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move |n: i64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % n as u64) as i64
+        };
+        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
+        let (mut rows, mut spanned) = (0, 0);
+        for case in 0..40_000 {
+            let size = [3, 12, 40, 200][case % 4] * SUB;
+            let mut c = || match case % 5 {
+                0 => (rnd(size) / SUB) * SUB + HALF,
+                _ => rnd(size),
+            };
+            let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
+            if case % 7 == 0 {
+                // A sliver: the third vertex a few sub-pixels off the first edge.
+                let (a, b) = (v[0], v[1]);
+                v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
+            }
+            let Some(t) =
+                setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, [-5, -5, 300, 300])
+            else {
+                continue;
+            };
+            let px = size / SUB;
+            let (xlo, xhi, y0) = (rnd(px + 4) - 2, rnd(px + 4) - 2 + rnd(px + 2), rnd(px + 4) - 2);
+            let mut walk = t.spans_from(y0, xlo, xhi);
+            for y in y0..y0 + px + 2 {
+                let (got, want) = (walk.next_row(), t.span(y, xlo, xhi));
+                let empty = |s: (i64, i64)| s.0 >= s.1;
+                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: walked {got:?}, span {want:?}");
+                rows += 1;
+                spanned += !empty(want) as usize;
+            }
+        }
+        assert!(rows > 1_000_000 && spanned > 200_000, "{rows} rows, {spanned} non-empty");
+    }
+
+    /// The walk's arithmetic on its own: q after j steps is ⌊(m + j·dm)/d⌋ exactly, including
+    /// the steps whose remainder lands on d (small d makes them common).
+    #[test]
+    fn edge_walks_are_exact_floors() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move |n: i64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % (2 * n as u64)) as i64 - n
+        };
+        for case in 0..20_000 {
+            let scale = [4, 300, 1 << 20, 1 << 40][case % 4];
+            let (m, dm, d) = (rnd(scale), rnd(scale), rnd(scale).abs().max(1));
+            assert_eq!(floor_div(m, d), (m.div_euclid(d), m.rem_euclid(d)), "{m} / {d}");
+            let mut e = EdgeWalk::new(Bound::Low, m, dm, d);
+            for j in 0..40 {
+                assert_eq!(e.q, (m + j * dm).div_euclid(d), "case {case}: ({m} + {j}·{dm}) / {d}");
+                e.step();
+            }
+        }
     }
 
     #[test]
