@@ -140,6 +140,19 @@ fn tiled_col(i: usize) -> usize {
     (i / TILE) * TILE_PIXELS + i % TILE
 }
 
+/// A depth attachment's clear bookkeeping as a texture sees it: tiles whose `dirty` entry lacks
+/// `DEPTH_DIRTY` hold `value` in every texel (target.rs keeps this true).
+#[derive(Clone, Copy)]
+struct CleanTiles<'a> {
+    dirty: &'a [u8],
+    tiles_x: usize,
+    value: f32,
+}
+
+/// The depth attachment's index in `ClearState::cleared` and its bit in `dirty`.
+const DEPTH_ATTACHMENT: usize = 1;
+const DEPTH_DIRTY: u8 = 1 << DEPTH_ATTACHMENT;
+
 /// Where a single-channel level keeps texel (i, j): `data[row(j) + col(i)]`.
 #[derive(Clone, Copy, Debug)]
 enum Layout {
@@ -391,9 +404,14 @@ impl Texture {
             && s.wrap_t == Wrap::ClampToEdge
             && matches!(s.compare, None | Some(CompareFunc::LessEqual));
         match (&base.data, fast) {
-            (Texels::Red(t), true) => base.pcf4(t, Layout::Rows { width: base.width }, stpq),
-            (Texels::RedTiled { data, tiles_x, .. }, true) => {
-                base.pcf4(data, Layout::Tiles { tiles_x: *tiles_x }, stpq)
+            (Texels::Red(t), true) => base.pcf4(t, Layout::Rows { width: base.width }, None, stpq),
+            (Texels::RedTiled { data, tiles_x, clears }, true) => {
+                let clean = clears.cleared[DEPTH_ATTACHMENT].map(|bits| CleanTiles {
+                    dirty: &clears.dirty,
+                    tiles_x: *tiles_x,
+                    value: f32::from_bits(bits as u32),
+                });
+                base.pcf4(data, Layout::Tiles { tiles_x: *tiles_x }, clean, stpq)
             }
             _ => self.shadow_proj_lanes(s, stpq, alive),
         }
@@ -515,13 +533,14 @@ impl Level {
     /// with q = 0 or a non-finite coordinate are computed on sanitised values and then replaced
     /// by shadow_proj's 1.
     #[inline(always)]
-    fn pcf4(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
+    fn pcf4(&self, data: &[f32], layout: Layout, clean: Option<CleanTiles>, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         #[cfg(target_arch = "x86_64")]
         {
-            self.pcf4_sse2(data, layout, stpq)
+            self.pcf4_sse2(data, layout, clean, stpq)
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
+            let _ = clean;
             self.pcf4_lanes(data, layout, stpq)
         }
     }
@@ -535,7 +554,7 @@ impl Level {
     /// this and the portable form against `shadow_proj`.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn pcf4_sse2(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
+    fn pcf4_sse2(&self, data: &[f32], layout: Layout, clean: Option<CleanTiles>, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         use std::arch::x86_64::*;
         let (w, h) = (self.width, self.height);
         // Texel addresses are computed in 32-bit lanes with 16-bit multiplies and clamps
@@ -607,6 +626,33 @@ impl Level {
                     _mm_add_epi32(_mm_slli_epi32::<12>(_mm_srli_epi32::<6>(i)), _mm_and_si128(i, low6))
                 }
             };
+            // A quad whose footprints all lie in one tile still holding its clear value (the
+            // shadow map where nothing was drawn): the four comparisons of every lane agree,
+            // and the blend of four equal 0-or-1 values is that value for any 8-bit weights
+            // ((1 − a) + a = 1 exactly), so the lookup is the one comparison, without fetches.
+            if let Some(c) = clean {
+                // Lane minimum and maximum with 16-bit min/max (indices are below 2^14).
+                let lanes_min = |v: __m128i| {
+                    let v = _mm_min_epi16(v, _mm_shuffle_epi32::<0b01_00_11_10>(v));
+                    _mm_cvtsi128_si32(_mm_min_epi16(v, _mm_shuffle_epi32::<0b10_11_00_01>(v))) as usize
+                };
+                let lanes_max = |v: __m128i| {
+                    let v = _mm_max_epi16(v, _mm_shuffle_epi32::<0b01_00_11_10>(v));
+                    _mm_cvtsi128_si32(_mm_max_epi16(v, _mm_shuffle_epi32::<0b10_11_00_01>(v))) as usize
+                };
+                let (ilo, ihi) = (lanes_min(i0), lanes_max(i1));
+                let (jlo, jhi) = (lanes_min(j0), lanes_max(j1));
+                if ilo / TILE == ihi / TILE && jlo / TILE == jhi / TILE {
+                    let t = (jlo / TILE) * c.tiles_x + ilo / TILE;
+                    if c.dirty.get(t).is_some_and(|d| d & DEPTH_DIRTY == 0) {
+                        let pass = _mm_and_ps(_mm_cmple_ps(reference, _mm_set1_ps(c.value)), one);
+                        let out = _mm_or_ps(_mm_and_ps(valid, pass), _mm_andnot_ps(valid, one));
+                        let mut o = [0f32; 4];
+                        _mm_storeu_ps(o.as_mut_ptr(), out);
+                        return o;
+                    }
+                }
+            }
             let (c0, c1, r0, r1) = (col(i0), col(i1), row(j0), row(j1));
             let fetch = |addr: __m128i| {
                 let mut k = [0i32; 4];
@@ -887,6 +933,56 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The in-place shadow map skips the fetches of a quad whose texels all lie in a tile
+    /// untouched since the last clear: its results must be the texels' results. Some tiles
+    /// written (and marked), the rest at the clear value; quads near and across tile edges, and
+    /// references equal to the clear value (where LEQUAL and LESS differ).
+    #[test]
+    fn lookups_in_untouched_tiles_match_the_texels() {
+        let (w, h) = (300, 200);
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        fb.clear_depth(0.625);
+        for (tx, ty) in [(1, 1), (2, 1), (4, 3), (0, 0)] {
+            for y in ty * TILE..((ty + 1) * TILE).min(h) {
+                for x in tx * TILE..((tx + 1) * TILE).min(w) {
+                    let i = fb.index(x, y);
+                    fb.depth[i] = ((x * 7 + y * 3) % 50) as f32 / 50.0;
+                }
+            }
+            fb.touch(ty * fb.tiles_x + tx);
+        }
+        let map = Texture::from_depth_attachment(fb).unwrap();
+        let s = Sampler::shadow(Filter::Linear);
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut clean = 0;
+        for case in 0..40_000 {
+            // A quad's four lanes a texel or two apart around a random point.
+            let (u, v) = (rnd() * 1.1 - 0.05, rnd() * 1.1 - 0.05);
+            let reference = if case % 3 == 0 { 0.625 } else { rnd() };
+            let lane = |k: usize| [u + (k & 1) as f32 * 1.3 / w as f32, v + (k >> 1) as f32 * 1.3 / h as f32];
+            let c = [0, 1, 2, 3].map(lane);
+            let stpq =
+                [[c[0][0], c[1][0], c[2][0], c[3][0]], [c[0][1], c[1][1], c[2][1], c[3][1]], [reference; 4], [1.0; 4]];
+            let got = map.shadow_proj4(&s, stpq, [true; 4]);
+            for l in 0..4 {
+                let want = map.shadow_proj(&s, [c[l][0], c[l][1], reference, 1.0]);
+                assert_eq!(got[l].to_bits(), want.to_bits(), "case {case} lane {l}: {:?} r {reference}", c[l]);
+            }
+            let tile = |x: f32, n: usize| (((x * n as f32 - 0.5).floor().clamp(0.0, n as f32 - 1.0)) as usize) / TILE;
+            let written = [(1, 1), (2, 1), (4, 3), (0, 0)];
+            if (0..4).all(|l| !written.contains(&(tile(c[l][0], w), tile(c[l][1], h)))) {
+                clean += 1;
+            }
+        }
+        assert!(clean > 10_000, "{clean} quads in untouched tiles");
     }
 
     #[test]
