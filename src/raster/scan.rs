@@ -300,6 +300,23 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
     let colors = fs.shade_quad(&q, lanes_alive);
     let all_channels = state.color_mask == [true; 4];
+    if !FS::DISCARDS {
+        // The tests are done: write the survivors into the quad's two rows of the tile (one
+        // bounds check for the four lanes).
+        if let Some(col) = tile.color.as_deref_mut() {
+            let quad = &mut col[base..base + TILE + 2];
+            let offsets = [0, 1, TILE, TILE + 1];
+            for l in 0..4 {
+                if alive & (1 << l) == 0 {
+                    continue;
+                }
+                let Some(c) = colors[l] else { continue };
+                let dst = &mut quad[offsets[l]];
+                if all_channels { *dst = c } else { write_color(dst, c, state.color_mask) }
+            }
+        }
+        return;
+    }
     for l in 0..4 {
         if alive & (1 << l) == 0 {
             continue;
