@@ -12,3 +12,5 @@ pub mod render;
 pub mod report;
 pub mod scene;
 pub mod sh;
+#[cfg(test)]
+mod test_rng;

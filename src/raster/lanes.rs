@@ -363,11 +363,9 @@ mod tests {
     #[test]
     fn lanes_are_the_scalar_operations() {
         let specials = [0.0f32, -0.0, 1.0, -1.0, 0.4, 1e-40, -1e-40, 3e38, f32::INFINITY, -f32::INFINITY, f32::NAN];
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
         let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = rng.next_u64();
             if seed % 4 == 0 {
                 specials[(seed >> 8) as usize % specials.len()]
             } else {

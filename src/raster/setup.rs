@@ -449,13 +449,8 @@ mod tests {
 
     #[test]
     fn spans_are_exactly_the_covered_centres() {
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        let mut rnd = move |n: i64| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % n as u64) as i64
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x853c_49e6_748f_ea9bu64);
+        let mut rnd = move |n: i64| rng.below(n);
         let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let mut rows = 0;
         for case in 0..3000 {
@@ -490,13 +485,8 @@ mod tests {
     /// vertices on pixel centres.
     #[test]
     fn walked_spans_are_the_spans() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move |n: i64| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % n as u64) as i64
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1du64);
+        let mut rnd = move |n: i64| rng.below(n);
         let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let (mut rows, mut spanned) = (0, 0);
         for case in 0..40_000 {
@@ -534,13 +524,8 @@ mod tests {
     /// the steps whose remainder lands on d (small d makes them common).
     #[test]
     fn edge_walks_are_exact_floors() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move |n: i64| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % (2 * n as u64)) as i64 - n
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15u64);
+        let mut rnd = move |n: i64| rng.below(2 * n) - n;
         for case in 0..20_000 {
             let scale = [4, 300, 1 << 20, 1 << 40][case % 4];
             let (m, dm, d) = (rnd(scale), rnd(scale), rnd(scale).abs().max(1));

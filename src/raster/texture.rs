@@ -873,13 +873,8 @@ mod tests {
     fn four_lane_shadow_lookups_match_one_lane_lookups() {
         let (w, h) = (70, 130);
         let (linear, tiled) = depth_pair(w, h, |x, y| ((x * 11 + y * 5) % 89) as f32 / 88.0);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1du64);
+        let mut rnd = move || rng.unit();
         let specials =
             [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / 70.0, 1.0 + 0.5 / 70.0];
         let samplers = [
@@ -955,13 +950,8 @@ mod tests {
         }
         let map = Texture::from_depth_attachment(fb).unwrap();
         let s = Sampler::shadow(Filter::Linear);
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x853c_49e6_748f_ea9bu64);
+        let mut rnd = move || rng.unit();
         let mut clean = 0;
         for case in 0..40_000 {
             // A quad's four lanes a texel or two apart around a random point.

@@ -252,13 +252,9 @@ mod tests {
         use crate::raster::{FragmentShader, Quad};
         let depth: Vec<f32> = (0..64 * 64).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
         let map = Texture::r32f(64, 64, &depth, false).unwrap();
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15u64);
+        // (x / 2^24)·2 − 1 is x / 2^23 − 1 exactly: uniform on [−1, 1).
+        let mut rnd = move || rng.unit() * 2.0 - 1.0;
         let mut checked = 0;
         for case in 0..4000 {
             let shadow_map = match case % 3 {
