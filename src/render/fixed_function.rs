@@ -12,6 +12,7 @@
 use glam::{DMat3, DMat4, DVec3};
 
 use super::hybrid::{HybridVertex, VARYINGS};
+use crate::math::max_sel;
 use crate::raster::{Fragment, FragmentShader, VertexShader, VsOut};
 
 #[derive(Clone, Copy, Debug)]
@@ -32,10 +33,11 @@ pub struct FixedMaterial {
 /// GL 1.x's lighting equation for a unit eye-space normal.
 pub fn gl_lighting(n: [f32; 3], light: &FixedLight, m: &FixedMaterial) -> [f32; 3] {
     let l = light.l_eye;
-    let ndl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+    // max as GLSL's select (f32::max may give either zero for ±0, differently per machine)
+    let ndl = max_sel(n[0] * l[0] + n[1] * l[1] + n[2] * l[2], 0.0);
     let h = [l[0], l[1], l[2] + 1.0];
     let hl = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt().max(1e-30);
-    let ndh = ((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hl).max(0.0);
+    let ndh = max_sel((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hl, 0.0);
     let spec = if ndl > 0.0 && m.specular.iter().any(|&c| c > 0.0) { libm::powf(ndh, m.shininess) } else { 0.0 };
     let mut c = [0f32; 3];
     for k in 0..3 {

@@ -62,7 +62,7 @@ impl VertexShader<VARYINGS> for HybridVs {
             let i_v = if self.sh {
                 self.light_sh[c].iter().zip(&v.sh).map(|(a, b)| a * b).sum::<f32>()
             } else {
-                (v.normal.dot(self.light_dir) as f32).max(0.0) * self.light_color[c]
+                crate::math::max_sel(v.normal.dot(self.light_dir) as f32, 0.0) * self.light_color[c]
             };
             color[c] = i_v * self.diffuse[c];
         }
