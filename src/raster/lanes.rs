@@ -10,7 +10,7 @@
 //! scalar forms, for the per-fragment shader a quad form must match. (Rust's f32::min/max are
 //! not used here: they pick the other operand of a NaN, and may return either zero for ±0.)
 //!
-//! The portable form can be built and tested on x86-64 too:
+//! The portable form is built and tested on x86-64 too (`.ci/run` does):
 //! `RUSTFLAGS="--cfg prtref_portable_lanes" cargo test --release --lib -- lanes hybrid`.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
