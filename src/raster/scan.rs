@@ -57,7 +57,7 @@ impl TileRect {
 }
 
 /// The spans of rows y0..y1 of a triangle in one tile, taken in order: walked (`SpanWalker`:
-/// one division per edge, then integer steps) when the triangle has many rows here, each
+/// two divisions per edge, then integer steps) when the triangle has many rows here, each
 /// row's `Tri::span` (exact end tests, rarely a division) when it has few — the walker's set-up
 /// costs more than a few rows of `span`. Both give the same spans (tested).
 enum Rows {
