@@ -299,7 +299,6 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     // what shading each lane just before its own test gives.
     let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
     let colors = fs.shade_quad(&q, lanes_alive);
-    let all_channels = state.color_mask == [true; 4];
     if !FS::DISCARDS {
         // The tests are done: write the survivors into the quad's two rows of the tile (one
         // bounds check for the four lanes).
@@ -307,12 +306,11 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             let quad = &mut col[base..base + TILE + 2];
             let offsets = [0, 1, TILE, TILE + 1];
             for l in 0..4 {
-                if alive & (1 << l) == 0 {
-                    continue;
+                if alive & (1 << l) != 0
+                    && let Some(c) = colors[l]
+                {
+                    write_color(&mut quad[offsets[l]], c, state.color_mask);
                 }
-                let Some(c) = colors[l] else { continue };
-                let dst = &mut quad[offsets[l]];
-                if all_channels { *dst = c } else { write_color(dst, c, state.color_mask) }
             }
         }
         return;
@@ -323,12 +321,11 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         }
         let Some(c) = colors[l] else { continue };
         let i = at[l];
-        if FS::DISCARDS && !tile.depth_stencil(i, state, tri.front, z[l]) {
+        if !tile.depth_stencil(i, state, tri.front, z[l]) {
             continue;
         }
         if let Some(col) = tile.color.as_deref_mut() {
-            let dst = &mut col[i];
-            if all_channels { *dst = c } else { write_color(dst, c, state.color_mask) }
+            write_color(&mut col[i], c, state.color_mask);
         }
     }
 }

@@ -480,29 +480,30 @@ impl Level {
     /// rows and the two columns of the footprint.
     #[inline]
     fn shadow(&self, s: &Sampler, uv: [f32; 2], pass: impl Fn(f32) -> bool) -> f32 {
-        let w = self.width;
+        let rows = Layout::Rows { width: self.width };
         match &self.data {
-            Texels::Red(t) => self.shadow_in(|k| t[k], |j| j * w, |i| i, s, uv, pass),
+            Texels::Red(t) => self.shadow_in(|k| t[k], rows, s, uv, pass),
             Texels::RedTiled { data, tiles_x, .. } => {
-                self.shadow_in(|k| data[k], |j| tiled_row(j, *tiles_x), tiled_col, s, uv, pass)
+                self.shadow_in(|k| data[k], Layout::Tiles { tiles_x: *tiles_x }, s, uv, pass)
             }
             // Depth compared with an RGBA texture's red channel (rare: depth lives in R32F).
-            Texels::Rgba(t) => self.shadow_in(|k| t[k][0], |j| j * w, |i| i, s, uv, pass),
+            Texels::Rgba(t) => self.shadow_in(|k| t[k][0], rows, s, uv, pass),
         }
     }
 
-    /// `shadow` on storage where the compared value of texel (i, j) is `texel(row(j) + col(i))`.
+    /// `shadow` on storage where the compared value of texel (i, j) is
+    /// `texel(layout.row(j) + layout.col(i))`.
     #[inline(always)]
     fn shadow_in(
         &self,
         texel: impl Fn(usize) -> f32,
-        row: impl Fn(usize) -> usize,
-        col: impl Fn(usize) -> usize,
+        layout: Layout,
         s: &Sampler,
         uv: [f32; 2],
         pass: impl Fn(f32) -> bool,
     ) -> f32 {
         let (w, h) = (self.width, self.height);
+        let (row, col) = (|j| layout.row(j), |i| layout.col(i));
         let v = |r: usize, c: usize| if pass(texel(r + c)) { 1.0f32 } else { 0.0 };
         match s.mag {
             Filter::Nearest => {
@@ -582,9 +583,8 @@ impl Level {
             );
             let reference = _mm_min_ps(_mm_max_ps(_mm_div_ps(r, q), zero), one);
             // Texel coordinate − 0.5 in f64, clamped to [−2, size]; its floor and 8-bit weight.
-            // Returns both clamped texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge in f64,
-            // where they are exact) as four i32 lanes each, and the weights.
-            // The edge clamps run on the i32 floors with 16-bit max/min: every value lies in
+            // Returns both texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge) as four i32
+            // lanes each, and the weights. The edge clamps run on the i32 floors with 16-bit max/min: every value lies in
             // [−2, size + 1] ⊂ [−2^15, 2^15), where a lane's two 16-bit halves clamp to the
             // same result as the 32-bit value would (a negative value's halves are both < 0).
             let axis = |u: __m128, n: usize| -> (__m128i, __m128i, __m128) {
@@ -630,7 +630,7 @@ impl Level {
             // shadow map where nothing was drawn): the four comparisons of every lane agree,
             // and the blend of four equal 0-or-1 values is that value for any 8-bit weights
             // ((1 − a) + a = 1 exactly), so the lookup is the one comparison, without fetches.
-            if let Some(c) = clean {
+            let cleared = if let Some(c) = clean {
                 // Lane minimum and maximum with 16-bit min/max (indices are below 2^14).
                 let lanes_min = |v: __m128i| {
                     let v = _mm_min_epi16(v, _mm_shuffle_epi32::<0b01_00_11_10>(v));
@@ -642,29 +642,29 @@ impl Level {
                 };
                 let (ilo, ihi) = (lanes_min(i0), lanes_max(i1));
                 let (jlo, jhi) = (lanes_min(j0), lanes_max(j1));
-                if ilo / TILE == ihi / TILE && jlo / TILE == jhi / TILE {
+                let untouched = ilo / TILE == ihi / TILE && jlo / TILE == jhi / TILE && {
                     let t = (jlo / TILE) * c.tiles_x + ilo / TILE;
-                    if c.dirty.get(t).is_some_and(|d| d & DEPTH_DIRTY == 0) {
-                        let pass = _mm_and_ps(_mm_cmple_ps(reference, _mm_set1_ps(c.value)), one);
-                        let out = _mm_or_ps(_mm_and_ps(valid, pass), _mm_andnot_ps(valid, one));
-                        let mut o = [0f32; 4];
-                        _mm_storeu_ps(o.as_mut_ptr(), out);
-                        return o;
-                    }
-                }
-            }
-            let (c0, c1, r0, r1) = (col(i0), col(i1), row(j0), row(j1));
-            let fetch = |addr: __m128i| {
-                let mut k = [0i32; 4];
-                _mm_storeu_si128(k.as_mut_ptr() as *mut __m128i, addr);
-                let d = |l: usize| *data.get_unchecked(k[l] as usize);
-                _mm_setr_ps(d(0), d(1), d(2), d(3))
+                    c.dirty.get(t).is_some_and(|d| d & DEPTH_DIRTY == 0)
+                };
+                untouched.then(|| _mm_and_ps(_mm_cmple_ps(reference, _mm_set1_ps(c.value)), one))
+            } else {
+                None
             };
-            let v = |addr: __m128i| _mm_and_ps(_mm_cmple_ps(reference, fetch(addr)), one);
-            let (na, nb) = (_mm_sub_ps(one, a), _mm_sub_ps(one, b));
-            let bottom = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r0, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r0, c1)), a));
-            let top = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r1, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r1, c1)), a));
-            let f = _mm_add_ps(_mm_mul_ps(bottom, nb), _mm_mul_ps(top, b));
+            let f = cleared.unwrap_or_else(|| {
+                let (c0, c1, r0, r1) = (col(i0), col(i1), row(j0), row(j1));
+                let fetch = |addr: __m128i| {
+                    let mut k = [0i32; 4];
+                    _mm_storeu_si128(k.as_mut_ptr() as *mut __m128i, addr);
+                    let d = |l: usize| *data.get_unchecked(k[l] as usize);
+                    _mm_setr_ps(d(0), d(1), d(2), d(3))
+                };
+                let v = |addr: __m128i| _mm_and_ps(_mm_cmple_ps(reference, fetch(addr)), one);
+                let (na, nb) = (_mm_sub_ps(one, a), _mm_sub_ps(one, b));
+                let bottom =
+                    _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r0, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r0, c1)), a));
+                let top = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r1, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r1, c1)), a));
+                _mm_add_ps(_mm_mul_ps(bottom, nb), _mm_mul_ps(top, b))
+            });
             let out = _mm_or_ps(_mm_and_ps(valid, f), _mm_andnot_ps(valid, one));
             let mut o = [0f32; 4];
             _mm_storeu_ps(o.as_mut_ptr(), out);
@@ -672,8 +672,8 @@ impl Level {
         }
     }
 
-    /// The portable form of `pcf4` (and its reference on x86-64).
-    #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
+    /// The portable form of `pcf4` (on x86-64 its tested reference, and the SSE2 form's way
+    /// for sizes beyond 2^14).
     #[inline(always)]
     fn pcf4_lanes(&self, data: &[f32], layout: Layout, stpq: [[f32; 4]; 4]) -> [f32; 4] {
         let (row, col) = (|j| layout.row(j), |i| layout.col(i));
