@@ -147,30 +147,25 @@ mod imp {
     pub fn to_array(v: F4) -> [f32; 4] {
         v.0
     }
-    #[inline(always)]
-    pub fn add(a: F4, b: F4) -> F4 {
-        map(a, b, |x, y| x + y)
+    // The same operation table as the SSE2 form's, each the scalar operation per lane.
+    macro_rules! per_lane {
+        ($name:ident, $via:ident, $f:expr, $out:ty) => {
+            #[inline(always)]
+            pub fn $name(a: F4, b: F4) -> $out {
+                $via(a, b, $f)
+            }
+        };
     }
-    #[inline(always)]
-    pub fn sub(a: F4, b: F4) -> F4 {
-        map(a, b, |x, y| x - y)
-    }
-    #[inline(always)]
-    pub fn mul(a: F4, b: F4) -> F4 {
-        map(a, b, |x, y| x * y)
-    }
-    #[inline(always)]
-    pub fn div(a: F4, b: F4) -> F4 {
-        map(a, b, |x, y| x / y)
-    }
-    #[inline(always)]
-    pub fn min(a: F4, b: F4) -> F4 {
-        map(a, b, crate::math::min_sel)
-    }
-    #[inline(always)]
-    pub fn max(a: F4, b: F4) -> F4 {
-        map(a, b, crate::math::max_sel)
-    }
+    per_lane!(add, map, |x, y| x + y, F4);
+    per_lane!(sub, map, |x, y| x - y, F4);
+    per_lane!(mul, map, |x, y| x * y, F4);
+    per_lane!(div, map, |x, y| x / y, F4);
+    per_lane!(min, map, crate::math::min_sel, F4);
+    per_lane!(max, map, crate::math::max_sel, F4);
+    per_lane!(lt, test, |x, y| x < y, M4);
+    per_lane!(le, test, |x, y| x <= y, M4);
+    per_lane!(gt, test, |x, y| x > y, M4);
+    per_lane!(eq, test, |x, y| x == y, M4);
     #[inline(always)]
     pub fn sqrt(a: F4) -> F4 {
         F4([a.0[0].sqrt(), a.0[1].sqrt(), a.0[2].sqrt(), a.0[3].sqrt()])
@@ -178,22 +173,6 @@ mod imp {
     #[inline(always)]
     pub fn neg(a: F4) -> F4 {
         F4([-a.0[0], -a.0[1], -a.0[2], -a.0[3]])
-    }
-    #[inline(always)]
-    pub fn lt(a: F4, b: F4) -> M4 {
-        test(a, b, |x, y| x < y)
-    }
-    #[inline(always)]
-    pub fn le(a: F4, b: F4) -> M4 {
-        test(a, b, |x, y| x <= y)
-    }
-    #[inline(always)]
-    pub fn gt(a: F4, b: F4) -> M4 {
-        test(a, b, |x, y| x > y)
-    }
-    #[inline(always)]
-    pub fn eq(a: F4, b: F4) -> M4 {
-        test(a, b, |x, y| x == y)
     }
     #[inline(always)]
     pub fn and(a: M4, b: M4) -> M4 {
