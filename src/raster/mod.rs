@@ -317,7 +317,7 @@ fn assemble_triangle<const V: usize>(
     let poly = &poly[..n];
     // Facing is decided once for the whole clipped polygon (its doubled area is the sum of its
     // fan's), so snapping cannot flip one sliver of it.
-    let poly_area: i64 = (1..poly.len() - 1).map(|k| area2(&[poly[0], poly[k], poly[k + 1]])).sum();
+    let poly_area: i64 = (1..poly.len() - 1).map(|k| area2(&poly[0], &poly[k], &poly[k + 1])).sum();
     let (culled, front) = is_culled(poly_area, state.cull, state.front_face);
     if culled {
         return true;
@@ -328,7 +328,7 @@ fn assemble_triangle<const V: usize>(
                 let fan = [&poly[0], &poly[k], &poly[k + 1]];
                 // Each fan triangle is set up with the polygon's facing; its own zero-area
                 // slivers are skipped.
-                let a = setup::area2_of(fan[0], fan[1], fan[2]);
+                let a = area2(fan[0], fan[1], fan[2]);
                 if a == 0 || (a > 0) != (poly_area > 0) {
                     continue;
                 }

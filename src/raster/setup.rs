@@ -139,13 +139,9 @@ pub fn is_culled(area2: i64, cull: CullFace, front_face: FrontFace) -> (bool, bo
     (culled, front)
 }
 
+/// The doubled signed area of the window triangle a, b, c (sub-pixel units², y up).
 #[inline]
-pub fn area2<const V: usize>(v: &[WinVert<V>; 3]) -> i64 {
-    area2_of(&v[0], &v[1], &v[2])
-}
-
-#[inline]
-pub(crate) fn area2_of<const V: usize>(a: &WinVert<V>, b: &WinVert<V>, c: &WinVert<V>) -> i64 {
+pub fn area2<const V: usize>(a: &WinVert<V>, b: &WinVert<V>, c: &WinVert<V>) -> i64 {
     (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y)
 }
 
@@ -170,7 +166,7 @@ pub fn setup_triangle<const V: usize>(
     offset: Option<PolygonOffset>,
     clamp: [i64; 4],
 ) -> Option<Tri<V>> {
-    let a2 = area2_of(v[0], v[1], v[2]);
+    let a2 = area2(v[0], v[1], v[2]);
     let (culled, front) = is_culled(a2, cull, front_face);
     if culled {
         return None;
