@@ -8,6 +8,7 @@
 //! shading of the survivors; discard → shading first, tests after.
 
 use super::fragment::write_color;
+use super::lanes::{F4, M4};
 use super::setup::{Plane, Tri};
 use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
@@ -253,20 +254,14 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             // owns the tile).
             Some(depth) if state.depth_test && !stencil => {
                 let q = &mut depth[base..base + TILE + 2];
-                let d = [q[0], q[1], q[TILE], q[TILE + 1]];
-                let f = state.depth_func;
-                let pass = f.test(z[0], d[0]) as u32
-                    | (f.test(z[1], d[1]) as u32) << 1
-                    | (f.test(z[2], d[2]) as u32) << 2
-                    | (f.test(z[3], d[3]) as u32) << 3;
-                alive &= pass;
+                let d = F4::new([q[0], q[1], q[TILE], q[TILE + 1]]);
+                alive &= state.depth_func.test4(F4::new(z), d);
                 if state.depth_write && alive != 0 {
-                    let pick = |l: usize| if alive & (1 << l) != 0 { z[l] } else { d[l] };
-                    let (p0, p1, p2, p3) = (pick(0), pick(1), pick(2), pick(3));
-                    q[0] = p0;
-                    q[1] = p1;
-                    q[TILE] = p2;
-                    q[TILE + 1] = p3;
+                    let p = M4::from_bits(alive).select(F4::new(z), d).to_array();
+                    q[0] = p[0];
+                    q[1] = p[1];
+                    q[TILE] = p[2];
+                    q[TILE + 1] = p[3];
                 }
             }
             _ => {

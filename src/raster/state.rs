@@ -2,6 +2,8 @@
 //! test and write mask, stencil test and operations, face culling, polygon offset, polygon mode
 //! and the colour write mask. Defaults are GL's initial values except where a field says.
 
+use super::lanes::F4;
+
 /// glDepthFunc / glStencilFunc comparisons. For depth, `incoming OP stored` passes; for
 /// stencil, `(ref & mask) OP (stored & mask)` passes (GL's order of operands).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,6 +30,23 @@ impl CompareFunc {
             CompareFunc::NotEqual => a != b,
             CompareFunc::GreaterEqual => a >= b,
             CompareFunc::Always => true,
+        }
+    }
+
+    /// `test` for four lanes of f32 at once, as a lane mask (bit l is lane l's result; the
+    /// same answers, NaN and signed zeros included: a > b is b < a and a ≠ b is ¬(a = b)
+    /// for every pair of floats).
+    #[inline(always)]
+    pub fn test4(self, a: F4, b: F4) -> u32 {
+        match self {
+            CompareFunc::Never => 0,
+            CompareFunc::Less => a.lt(b).bits(),
+            CompareFunc::Equal => a.eq(b).bits(),
+            CompareFunc::LessEqual => a.le(b).bits(),
+            CompareFunc::Greater => b.lt(a).bits(),
+            CompareFunc::NotEqual => !a.eq(b).bits() & 0xf,
+            CompareFunc::GreaterEqual => b.le(a).bits(),
+            CompareFunc::Always => 0xf,
         }
     }
 }
@@ -229,6 +248,25 @@ mod tests {
         for (f, want) in table {
             for (a, w) in [1.0f32, 2.0, 3.0].iter().zip(want) {
                 assert_eq!(f.test(*a, 2.0), w, "{f:?} {a} vs 2");
+            }
+        }
+    }
+
+    #[test]
+    fn four_lane_compares_are_the_one_lane_compares() {
+        use CompareFunc::*;
+        let values = [0.0f32, -0.0, 1.0, 0.5, f32::NAN, f32::INFINITY, -1.0, 1e-45];
+        for f in [Never, Less, Equal, LessEqual, Greater, NotEqual, GreaterEqual, Always] {
+            for i in 0..values.len() {
+                for chunk in values.chunks(4) {
+                    let a: [f32; 4] = chunk.try_into().unwrap();
+                    // Lane l compares a[l] with b, b rotated through the lanes.
+                    let bs = [0, 1, 2, 3].map(|l| values[(i + l) % values.len()]);
+                    let bits = f.test4(F4::new(a), F4::new(bs));
+                    for l in 0..4 {
+                        assert_eq!(bits >> l & 1 == 1, f.test(a[l], bs[l]), "{f:?} {} vs {}", a[l], bs[l]);
+                    }
+                }
             }
         }
     }

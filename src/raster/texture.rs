@@ -470,6 +470,76 @@ impl Texture {
     }
 }
 
+/// One axis of `pcf4_lanes` for four lanes (x86-64): x = f64(u)·n − 0.5 clamped to [−2, n],
+/// ⌊x⌋ as i32 and the 8-bit weight ⌊f32(x − ⌊x⌋)·256⌋/256 — the reference arithmetic, for
+/// any size n ≤ 2^14.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pcf_axis_f64(u: std::arch::x86_64::__m128, n: usize) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m128) {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is in the x86-64 baseline.
+    unsafe {
+        let nn = _mm_set1_pd(n as u32 as f64);
+        let (half, lo_bound, unit) = (_mm_set1_pd(0.5), _mm_set1_pd(-2.0), _mm_set1_pd(1.0));
+        let part = |p: __m128| -> (__m128i, __m128) {
+            let x = _mm_sub_pd(_mm_mul_pd(_mm_cvtps_pd(p), nn), half);
+            let x = _mm_min_pd(_mm_max_pd(x, lo_bound), nn);
+            let tr = _mm_cvtepi32_pd(_mm_cvttpd_epi32(x));
+            let fl = _mm_sub_pd(tr, _mm_and_pd(_mm_cmpgt_pd(tr, x), unit));
+            (_mm_cvttpd_epi32(fl), _mm_cvtpd_ps(_mm_sub_pd(x, fl)))
+        };
+        let (i_lo, f_lo) = part(u);
+        let (i_hi, f_hi) = part(_mm_movehl_ps(u, u));
+        (_mm_unpacklo_epi64(i_lo, i_hi), pcf_weight(_mm_movelh_ps(f_lo, f_hi)))
+    }
+}
+
+/// `pcf_axis_f64` for a power-of-two size n ≤ 2^14, in f32 and with the same results where
+/// they matter: the floor exactly, and the weight exactly wherever the two indices stay
+/// apart after the edge clamp (where they meet, the blend of two equal 0-or-1 values is that
+/// value for any weight). Why: y = u·n is exact in f32 (a power of two scales the exponent;
+/// overflow only beyond the clamp), clamping y to [−1, n + 1] moves only coordinates whose
+/// both indices are already the edge's, ⌊y⌋ and g = y − ⌊y⌋ are exact, and so is the
+/// footprint: for g ≥ ½ it is ⌊y⌋ with fraction g − ½ (exact), for g < ½ it is ⌊y⌋ − 1 with
+/// fraction g + ½, one rounding of the exact value to f32 where the reference rounds the
+/// same value to f64 first. `pcf_axis_forms_agree` compares the two on every f32 y in
+/// [−1, 2^14 + 1] (ignored: minutes; CI runs a dense sample).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pcf_axis_pow2(u: std::arch::x86_64::__m128, n: usize) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m128) {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is in the x86-64 baseline.
+    unsafe {
+        let y = _mm_mul_ps(u, _mm_set1_ps(n as f32));
+        // maxps gives its second operand for a NaN lane: −1, a number (the lane is invalid
+        // and replaced by 1 in the end).
+        let y = _mm_min_ps(_mm_max_ps(y, _mm_set1_ps(-1.0)), _mm_set1_ps(n as f32 + 1.0));
+        let ti = _mm_cvttps_epi32(y);
+        let t = _mm_cvtepi32_ps(ti);
+        let above = _mm_cmpgt_ps(t, y);
+        let fl = _mm_sub_ps(t, _mm_and_ps(above, _mm_set1_ps(1.0)));
+        let g = _mm_sub_ps(y, fl);
+        let low = _mm_cmplt_ps(g, _mm_set1_ps(0.5));
+        // g + ½ where g < ½, g − ½ elsewhere: −½ with its sign bit flipped in the low lanes.
+        let frac = _mm_add_ps(g, _mm_xor_ps(_mm_set1_ps(-0.5), _mm_and_ps(low, _mm_set1_ps(-0.0))));
+        // ⌊y⌋ − 1 in the low lanes (the masks are −1 where set).
+        let floor = _mm_add_epi32(_mm_add_epi32(ti, _mm_castps_si128(above)), _mm_castps_si128(low));
+        (floor, pcf_weight(frac))
+    }
+}
+
+/// ⌊f·256⌋/256 for four fractions f in [0, 1] (`quantize_weight`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pcf_weight(f: std::arch::x86_64::__m128) -> std::arch::x86_64::__m128 {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is in the x86-64 baseline.
+    unsafe {
+        let q256 = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_mul_ps(f, _mm_set1_ps(256.0))));
+        _mm_mul_ps(q256, _mm_set1_ps(1.0 / 256.0))
+    }
+}
+
 impl Level {
     /// Depth comparison at `uv` (level 0, `pass` the comparison against a stored depth):
     /// NEAREST gives 0 or 1, LINEAR the bilinear weights of the four results (PCF).
@@ -581,35 +651,24 @@ impl Level {
                 _mm_and_ps(_mm_cmpneq_ps(q, zero), finite(q)),
                 _mm_and_ps(_mm_and_ps(finite(s), finite(t)), finite(r)),
             );
-            let reference = _mm_min_ps(_mm_max_ps(_mm_div_ps(r, q), zero), one);
-            // Texel coordinate − 0.5 in f64, clamped to [−2, size]; its floor and 8-bit weight.
-            // Returns both texel indices (⌊x⌋ and ⌊x⌋ + 1, clamped to the edge) as four i32
-            // lanes each, and the weights. The edge clamps run on the i32 floors with 16-bit max/min: every value lies in
+            // s/q, t/q, r/q; with q = 1 in every lane (an orthographic light's shadow
+            // coordinates) each quotient is its dividend, bit for bit, without the divisions.
+            let unit_q = _mm_movemask_ps(_mm_cmpeq_ps(q, one)) == 0xf;
+            let over_q = |x: __m128| if unit_q { x } else { _mm_div_ps(x, q) };
+            let reference = _mm_min_ps(_mm_max_ps(over_q(r), zero), one);
+            // Each axis: the footprint's first texel index ⌊x⌋ (x = coordinate·size − 0.5) and
+            // its 8-bit weight, then both indices (⌊x⌋ and ⌊x⌋ + 1) clamped to the edge. The
+            // clamps run on the i32 floors with 16-bit max/min: every value lies in
             // [−2, size + 1] ⊂ [−2^15, 2^15), where a lane's two 16-bit halves clamp to the
             // same result as the 32-bit value would (a negative value's halves are both < 0).
             let axis = |u: __m128, n: usize| -> (__m128i, __m128i, __m128) {
-                let nf = n as u32 as f64;
-                let nn = _mm_set1_pd(nf);
-                let (half, lo_bound, unit) = (_mm_set1_pd(0.5), _mm_set1_pd(-2.0), _mm_set1_pd(1.0));
-                let part = |p: __m128| -> (__m128i, __m128) {
-                    let x = _mm_sub_pd(_mm_mul_pd(_mm_cvtps_pd(p), nn), half);
-                    let x = _mm_min_pd(_mm_max_pd(x, lo_bound), nn);
-                    let tr = _mm_cvtepi32_pd(_mm_cvttpd_epi32(x));
-                    let fl = _mm_sub_pd(tr, _mm_and_pd(_mm_cmpgt_pd(tr, x), unit));
-                    (_mm_cvttpd_epi32(fl), _mm_cvtpd_ps(_mm_sub_pd(x, fl)))
-                };
-                let (i_lo, f_lo) = part(u);
-                let (i_hi, f_hi) = part(_mm_movehl_ps(u, u));
-                let floor = _mm_unpacklo_epi64(i_lo, i_hi);
+                let (floor, weight) = if n.is_power_of_two() { pcf_axis_pow2(u, n) } else { pcf_axis_f64(u, n) };
                 let (zero_i, last) = (_mm_setzero_si128(), _mm_set1_epi32(n as i32 - 1));
                 let edge = |i: __m128i| _mm_min_epi16(_mm_max_epi16(i, zero_i), last);
-                let frac = _mm_movelh_ps(f_lo, f_hi);
-                let q256 = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_mul_ps(frac, _mm_set1_ps(256.0))));
-                let weight = _mm_mul_ps(q256, _mm_set1_ps(1.0 / 256.0));
                 (edge(floor), edge(_mm_add_epi32(floor, _mm_set1_epi32(1))), weight)
             };
-            let (i0, i1, a) = axis(_mm_div_ps(s, q), w);
-            let (j0, j1, b) = axis(_mm_div_ps(t, q), h);
+            let (i0, i1, a) = axis(over_q(s), w);
+            let (j0, j1, b) = axis(over_q(t), h);
             // `Layout::row` and `Layout::col` on four lanes: madd_epi16 of (v, 0) pairs with
             // (m, 0) pairs is v·m for v, m < 2^15.
             let low6 = _mm_set1_epi32(TILE as i32 - 1);
@@ -871,12 +930,18 @@ mod tests {
 
     #[test]
     fn four_lane_shadow_lookups_match_one_lane_lookups() {
-        let (w, h) = (70, 130);
+        // Sizes off and on powers of two (the SSE2 form's two footprint computations).
+        for (w, h) in [(70, 130), (64, 128)] {
+            four_lane_lookups_at(w, h);
+        }
+    }
+
+    fn four_lane_lookups_at(w: usize, h: usize) {
         let (linear, tiled) = depth_pair(w, h, |x, y| ((x * 11 + y * 5) % 89) as f32 / 88.0);
         let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1du64);
         let mut rnd = move || rng.unit();
         let specials =
-            [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / 70.0, 1.0 + 0.5 / 70.0];
+            [0.0, -0.0, 1.0, -1.0, 1e30, -1e30, f32::INFINITY, f32::NAN, 1e-40, 0.5 / w as f32, 1.0 + 0.5 / w as f32];
         let samplers = [
             Sampler::shadow(Filter::Linear),
             Sampler::shadow(Filter::Nearest),
@@ -973,6 +1038,90 @@ mod tests {
             }
         }
         assert!(clean > 10_000, "{clean} quads in untouched tiles");
+    }
+
+    /// Every f32 coordinate u whose texel coordinate u·n lies in [−1.5, n + 1.5], in bit
+    /// patterns `step` apart: `pcf_axis_pow2` must give `pcf_axis_f64`'s edge-clamped indices,
+    /// and its weight wherever those differ. Returns the number of lanes compared.
+    #[cfg(target_arch = "x86_64")]
+    fn compare_pcf_axes(n: usize, step: u32) -> u64 {
+        use std::arch::x86_64::*;
+        let edge = |i: i32| i.clamp(0, n as i32 - 1);
+        let hi = ((n as f32 + 1.5) / n as f32).to_bits();
+        let lo = (-1.5 / n as f32).to_bits();
+        let mut compared = 0u64;
+        // Positive patterns 0..=hi, then negative ones from −0 to lo (bits rise as |u| does).
+        for (start, end) in [(0u32, hi), (0x8000_0000, lo)] {
+            let mut b = start;
+            while b <= end {
+                let u = [0, 1, 2, 3].map(|k| f32::from_bits((b + k * step).min(end)));
+                // SAFETY: SSE2 is in the x86-64 baseline.
+                let (got, want) = unsafe {
+                    let v = _mm_loadu_ps(u.as_ptr());
+                    let out = |(i, w): (__m128i, __m128)| {
+                        let (mut ii, mut ww) = ([0i32; 4], [0f32; 4]);
+                        _mm_storeu_si128(ii.as_mut_ptr() as *mut __m128i, i);
+                        _mm_storeu_ps(ww.as_mut_ptr(), w);
+                        (ii, ww)
+                    };
+                    (out(pcf_axis_pow2(v, n)), out(pcf_axis_f64(v, n)))
+                };
+                for l in 0..4 {
+                    let (g, w) = ((edge(got.0[l]), edge(got.0[l] + 1)), (edge(want.0[l]), edge(want.0[l] + 1)));
+                    assert_eq!(g, w, "n {n}, u {:e} ({:#x}): indices", u[l], u[l].to_bits());
+                    if w.0 != w.1 {
+                        assert_eq!(got.1[l].to_bits(), want.1[l].to_bits(), "n {n}, u {:e}: weight", u[l]);
+                    }
+                }
+                compared += 4;
+                b = match b.checked_add(4 * step) {
+                    Some(next) => next,
+                    None => break,
+                };
+            }
+        }
+        compared
+    }
+
+    /// The f32 footprint for power-of-two sizes against the f64 reference: densely (every
+    /// 61st f32 for the largest size, every 13th for a small one) here, and the beyond-range
+    /// and non-finite coordinates the clamps must take.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn pcf_axis_forms_agree() {
+        assert!(compare_pcf_axes(1 << 14, 61) > 30_000_000);
+        assert!(compare_pcf_axes(4, 13) > 100_000_000);
+        use std::arch::x86_64::*;
+        for n in [1usize, 2, 256, 2048, 1 << 14] {
+            let far = [1e30f32, -1e30, f32::MAX, -f32::MAX, f32::INFINITY, f32::NEG_INFINITY, 3.0, -2.0];
+            for u in far.chunks(4) {
+                // SAFETY: SSE2 is in the x86-64 baseline.
+                let (got, want) = unsafe {
+                    let v = _mm_loadu_ps(u.as_ptr());
+                    let first = |i: __m128i| {
+                        let mut ii = [0i32; 4];
+                        _mm_storeu_si128(ii.as_mut_ptr() as *mut __m128i, i);
+                        ii
+                    };
+                    (first(pcf_axis_pow2(v, n).0), first(pcf_axis_f64(v, n).0))
+                };
+                let edge = |i: i32| (i.clamp(0, n as i32 - 1), (i + 1).clamp(0, n as i32 - 1));
+                for l in 0..4 {
+                    assert_eq!(edge(got[l]), edge(want[l]), "n {n}, u {}", u[l]);
+                }
+            }
+        }
+    }
+
+    /// `pcf_axis_forms_agree` on every f32 for every power-of-two size (about two billion
+    /// coordinates a size; `cargo test --release -- --ignored pcf_axis_every_f32`).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    #[ignore]
+    fn pcf_axis_every_f32() {
+        for k in 0..=14 {
+            compare_pcf_axes(1 << k, 1);
+        }
     }
 
     #[test]
