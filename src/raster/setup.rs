@@ -475,6 +475,45 @@ mod tests {
         assert!(rows > 50_000);
     }
 
+    /// Triangles reaching far outside the window (a vertex millions of pixels away, as a
+    /// huge viewport allows), the window millions of pixels from the origin and one edge
+    /// nearly horizontal: edge values near 2^62, beyond f64's exact integers, where only the
+    /// exact tests may decide a pixel.
+    #[test]
+    fn spans_of_far_reaching_triangles() {
+        let mut rng = crate::test_rng::XorShift::new(0x6a09_e667_f3bc_c908u64);
+        let mut rnd = move |n: i64| rng.below(n);
+        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
+        let far = 1i64 << 31;
+        let mut rows = 0;
+        for case in 0..4000 {
+            // The window sits millions of pixels from the origin on odd cases (edge values
+            // near 2^62), and one edge is nearly horizontal (a small step per pixel).
+            let (ox, oy) = if case % 2 == 1 { (rnd(far / 2) / SUB, rnd(far / 2) / SUB) } else { (0, 0) };
+            let near = |r: &mut dyn FnMut(i64) -> i64, o: i64| o * SUB + r(40 * SUB);
+            let a = vert(near(&mut rnd, ox), near(&mut rnd, oy));
+            let v = [
+                a,
+                vert(a.x + far - rnd(far / 3), a.y + rnd(7) - 3),
+                vert(a.x + rnd(2 * far) - far, a.y + if case % 4 < 2 { far } else { -far } + rnd(1000)),
+            ];
+            let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
+            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp) else {
+                continue;
+            };
+            for y in oy - 2..oy + 42 {
+                let (xlo, xhi) = (ox + rnd(30) - 5, ox + rnd(30) + 15);
+                let (lo, hi) = t.span(y, xlo, xhi);
+                for x in xlo - 2..xhi + 2 {
+                    let want = x >= xlo && x < xhi && t.covers(x, y);
+                    assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
+                }
+                rows += 1;
+            }
+        }
+        assert!(rows > 50_000);
+    }
+
     /// The walker against `span`, row by row, over random windows and runs of rows, on
     /// triangles of every shape: sub-pixel vertices (whose edge remainders meet the carry
     /// exactly now and then — the case a walker gets wrong by one), long thin slivers, and
