@@ -248,13 +248,64 @@ impl<const V: usize> Tri<V> {
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
     /// intersected with [xlo, xhi); an empty span may come back as any (l, l).
     ///
-    /// Per edge, two exact tests at the window's ends settle most edges without a division
+    /// Each edge's bound is estimated with one f64 division and settled by one exact i64
+    /// test, with selects rather than branches: a small triangle's edges cross its rows at
+    /// places no predictor guesses, and the mispredictions cost more than the arithmetic.
+    /// The estimate x0 (the root r = −k/step, clamped to [xlo − 1, xhi + 1], truncated) only
+    /// says which integer to test; the test decides. Why one test suffices: where r lies in
+    /// (or near) the window, |r| < 2^15 and the quotient's relative error (k rounded to f64,
+    /// then divided) of about 2^−52 is below 2^−37, while a root that is not an integer lies
+    /// at least 1/|step| > 2^−30 from one (|step| < 2^30 is checked: an edge more than 16384
+    /// pixels tall goes to `span_search`). So truncation lands on the bound's integer
+    /// neighbour on the known side: a rising edge's first covered x is x0 or x0 + 1, a falling
+    /// edge's last x0 − 1 or x0; where r is beyond the clamp, x0 is the clamp and its test
+    /// keeps or empties the window. `spans_are_exactly_the_covered_centres` and
+    /// `spans_of_far_reaching_triangles` compare with per-pixel coverage.
+    #[inline]
+    pub fn span(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
+        if xlo >= xhi {
+            return (xlo, xlo);
+        }
+        const STEEP: u64 = 1 << (30 - SUBPIXEL_BITS);
+        if (self.ea[0].unsigned_abs() | self.ea[1].unsigned_abs() | self.ea[2].unsigned_abs()) >= STEEP {
+            return self.span_search(y, xlo, xhi);
+        }
+        let py = y * SUB + HALF;
+        let (mut lo, mut hi) = (xlo, xhi);
+        let mut outside = false;
+        let (elo, ehi) = ((xlo - 1) as f64, (xhi + 1) as f64);
+        for i in 0..3 {
+            let a = self.ea[i];
+            // E(x) = a·(SUB·x + HALF) + b·py + c + bias = step·x + k; x is covered by this
+            // edge iff E(x) ≥ 0.
+            let k = a * HALF + self.eb[i] * py + self.ec[i];
+            let step = a * SUB;
+            // A horizontal edge divides by 1 instead of 0 (its estimate is not used).
+            let divisor = step | (step == 0) as i64;
+            let e = -(k as f64) / divisor as f64;
+            let e = if e > elo { e } else { elo };
+            let e = if e < ehi { e } else { ehi };
+            // SAFETY: e lies in [xlo − 1, xhi + 1], finite and well inside i64.
+            let x0: i64 = unsafe { e.to_int_unchecked() };
+            let covered = step * x0 + k >= 0;
+            let first = x0 + !covered as i64;
+            let end = x0 + covered as i64;
+            lo = if (step > 0) & (first > lo) { first } else { lo };
+            hi = if (step < 0) & (end < hi) { end } else { hi };
+            // A horizontal edge covers the whole row or none of it.
+            outside |= (step == 0) & (k < 0);
+        }
+        if outside | (lo >= hi) { (xlo, xlo) } else { (lo, hi) }
+    }
+
+    /// `span` by search (its way for coordinates whose edge values an f64 estimate cannot
+    /// place within one pixel; also its tested reference). Per edge, two exact tests at the window's ends settle most edges without a division
     /// (the window wholly inside the half-plane, or wholly outside). Otherwise the bound lies
     /// strictly inside the window: it is estimated with one f64 division, clamped into the
     /// window, and corrected by exact i64 tests, so the result is the exact integer bound (the
     /// estimate only saves the cost of an i64 division; it never decides a pixel).
-    #[inline]
-    pub fn span(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
+    #[cold]
+    pub fn span_search(&self, y: i64, xlo: i64, xhi: i64) -> (i64, i64) {
         let py = y * SUB + HALF;
         let (mut lo, mut hi) = (xlo, xhi);
         if lo >= hi {
@@ -484,9 +535,11 @@ mod tests {
         let mut rng = crate::test_rng::XorShift::new(0x6a09_e667_f3bc_c908u64);
         let mut rnd = move |n: i64| rng.below(n);
         let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
-        let far = 1i64 << 31;
         let mut rows = 0;
         for case in 0..4000 {
+            // Vertices 8 million pixels out (edges too tall for `span`'s estimate, searched),
+            // or just under 16384 pixels (estimated, with steps near 2^30).
+            let far = if case % 3 == 0 { 1i64 << 31 } else { (1 << 21) - 1 - rnd(1 << 12) };
             // The window sits millions of pixels from the origin on odd cases (edge values
             // near 2^62), and one edge is nearly horizontal (a small step per pixel).
             let (ox, oy) = if case % 2 == 1 { (rnd(far / 2) / SUB, rnd(far / 2) / SUB) } else { (0, 0) };
