@@ -110,8 +110,12 @@ mod imp {
     }
     #[inline(always)]
     pub fn from_bits(bits: u32) -> M4 {
-        let lane = |l: u32| if bits & (1 << l) != 0 { -1i32 } else { 0 };
-        unsafe { M4(_mm_castsi128_ps(_mm_setr_epi32(lane(0), lane(1), lane(2), lane(3)))) }
+        // Lane l: all ones where bit l is set (bits & (1 << l) == 1 << l), without branches.
+        unsafe {
+            let lane_bit = _mm_setr_epi32(1, 2, 4, 8);
+            let m = _mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(bits as i32), lane_bit), lane_bit);
+            M4(_mm_castsi128_ps(m))
+        }
     }
     #[inline(always)]
     pub fn bits(m: M4) -> u32 {

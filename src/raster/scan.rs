@@ -143,21 +143,21 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
             // Rows y0, y0 + 1, … in order, as `Rows` takes them.
             spans[j] = if y >= y0 && y < y1 { walk.next(tri, y) } else { (0, 0) };
         }
-        let lo = spans.iter().filter(|s| s.0 < s.1).map(|s| s.0).min();
-        let hi = spans.iter().filter(|s| s.0 < s.1).map(|s| s.1).max();
-        if let (Some(lo), Some(hi)) = (lo, hi) {
+        // The pair's column range, from the non-empty spans (selects: whether a row of a
+        // small triangle is empty is no pattern a predictor learns).
+        let full = [spans[0].0 < spans[0].1, spans[1].0 < spans[1].1];
+        if full[0] | full[1] {
+            let start = |j: usize| if full[j] { spans[j].0 } else { i64::MAX };
+            let end = |j: usize| if full[j] { spans[j].1 } else { i64::MIN };
+            let (lo, hi) = (start(0).min(start(1)), end(0).max(end(1)));
             // Each row's span as bits of the tile's 64 columns (TILE = 64): a quad's lane mask
             // is then two bits of each row, without a comparison per lane.
             const _: () = assert!(TILE == 64);
+            // (n = 0 gives no bits whatever the shift; n = 64 is a whole tile row.)
             let bits = |s: (i64, i64)| -> u64 {
-                let n = s.1 - s.0;
-                if n <= 0 {
-                    0
-                } else if n >= 64 {
-                    !0
-                } else {
-                    ((1u64 << n) - 1) << (s.0 - r.x0)
-                }
+                let n = (s.1 - s.0).clamp(0, 64) as u32;
+                let ones = if n == 64 { !0 } else { (1u64 << n) - 1 };
+                ones.wrapping_shl((s.0 - r.x0) as u32)
             };
             let rows_bits = [bits(spans[0]), bits(spans[1])];
             let mut xq = lo & !1;
@@ -300,11 +300,23 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         if let Some(col) = tile.color.as_deref_mut() {
             let quad = &mut col[base..base + TILE + 2];
             let offsets = [0, 1, TILE, TILE + 1];
-            for l in 0..4 {
-                if alive & (1 << l) != 0
-                    && let Some(c) = colors[l]
-                {
-                    write_color(&mut quad[offsets[l]], c, state.color_mask);
+            if state.color_mask == [true; 4] && colors.iter().all(Option::is_some) {
+                // Every lane is written, a dead one with the colour it holds (a no-op: this
+                // thread owns the tile): a branch per lane on coverage mispredicted on every
+                // partly covered quad.
+                for l in 0..4 {
+                    let keep = M4::from_bits((!alive >> l & 1) * 0xf);
+                    let dst = &mut quad[offsets[l]];
+                    let c = colors[l].unwrap_or(*dst);
+                    *dst = keep.select(F4::new(*dst), F4::new(c)).to_array();
+                }
+            } else {
+                for l in 0..4 {
+                    if alive & (1 << l) != 0
+                        && let Some(c) = colors[l]
+                    {
+                        write_color(&mut quad[offsets[l]], c, state.color_mask);
+                    }
                 }
             }
         }

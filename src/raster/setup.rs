@@ -190,8 +190,9 @@ pub fn setup_triangle<const V: usize>(
         ec[i] = dy * p.x - dx * p.y;
         // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
         // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
-        let inclusive = dy < 0 || (dy == 0 && dx < 0);
-        ec[i] += if inclusive { 0 } else { -1 };
+        // (Computed without branches: the direction of a mesh's edges is anyone's guess.)
+        let inclusive = (dy < 0) | ((dy == 0) & (dx < 0));
+        ec[i] -= !inclusive as i64;
     }
 
     let xmin = v.iter().map(|p| p.x).min().unwrap_or(0);
@@ -246,7 +247,7 @@ impl<const V: usize> Tri<V> {
     }
 
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
-    /// intersected with [xlo, xhi); an empty span may come back as any (l, l).
+    /// intersected with [xlo, xhi); an empty span may come back as any (l, h) with l ≥ h.
     ///
     /// Each edge's bound is estimated with one f64 division and settled by one exact i64
     /// test, with selects rather than branches: a small triangle's edges cross its rows at
@@ -295,7 +296,7 @@ impl<const V: usize> Tri<V> {
             // A horizontal edge covers the whole row or none of it.
             outside |= (step == 0) & (k < 0);
         }
-        if outside | (lo >= hi) { (xlo, xlo) } else { (lo, hi) }
+        (lo, if outside { lo } else { hi })
     }
 
     /// `span` by search (its way for coordinates whose edge values an f64 estimate cannot
