@@ -637,8 +637,8 @@ impl Level {
         }
         const _: () = assert!(TILE == 64 && TILE_PIXELS == 4096, "the shifts below are TILE's");
         // SAFETY: SSE2 is in the x86-64 baseline; the intrinsics below are SSE/SSE2, their
-        // loads read the four f32 of each `stpq[k]`, and the unchecked loads read data[k] for
-        // addresses k ≤ last < data.len():
+        // loads read the four f32 of each `stpq[k]`, and the unchecked loads read data[k] (and,
+        // for a pair, data[k + 1], itself a texel's address) for addresses k ≤ last < data.len():
         // the texel indices are clamped to [0, w − 1] × [0, h − 1], where row and col rise.
         unsafe {
             let lane = |k: usize| _mm_loadu_ps(stpq[k].as_ptr());
@@ -711,17 +711,47 @@ impl Level {
             };
             let f = cleared.unwrap_or_else(|| {
                 let (c0, c1, r0, r1) = (col(i0), col(i1), row(j0), row(j1));
-                let fetch = |addr: __m128i| {
+                let addresses = |addr: __m128i| {
                     let mut k = [0i32; 4];
                     _mm_storeu_si128(k.as_mut_ptr() as *mut __m128i, addr);
-                    let d = |l: usize| *data.get_unchecked(k[l] as usize);
-                    _mm_setr_ps(d(0), d(1), d(2), d(3))
+                    k
                 };
-                let v = |addr: __m128i| _mm_and_ps(_mm_cmple_ps(reference, fetch(addr)), one);
+                // The four texels of every lane, as (bottom-left, bottom-right, top-left,
+                // top-right) lane vectors. Where each lane's right column is its left one's
+                // neighbour in memory (not clamped at an edge, not across a tile's column
+                // boundary) one 8-byte load per lane and row reads both texels; else one load
+                // per texel. The same values either way.
+                let adjacent =
+                    _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(c1, _mm_add_epi32(c0, _mm_set1_epi32(1)))));
+                let texels = if adjacent == 0xf {
+                    let pairs = |addr: __m128i| {
+                        let k = addresses(addr);
+                        // Texels k and k + 1: k + 1 is a lane's right texel, so ≤ last.
+                        let p = |l: usize| {
+                            _mm_castsi128_ps(_mm_loadl_epi64(data.as_ptr().add(k[l] as usize) as *const __m128i))
+                        };
+                        let (lo, hi) = (_mm_movelh_ps(p(0), p(1)), _mm_movelh_ps(p(2), p(3)));
+                        (_mm_shuffle_ps::<0b10_00_10_00>(lo, hi), _mm_shuffle_ps::<0b11_01_11_01>(lo, hi))
+                    };
+                    let ((d00, d01), (d10, d11)) = (pairs(_mm_add_epi32(r0, c0)), pairs(_mm_add_epi32(r1, c0)));
+                    [d00, d01, d10, d11]
+                } else {
+                    let fetch = |addr: __m128i| {
+                        let k = addresses(addr);
+                        let d = |l: usize| *data.get_unchecked(k[l] as usize);
+                        _mm_setr_ps(d(0), d(1), d(2), d(3))
+                    };
+                    [
+                        fetch(_mm_add_epi32(r0, c0)),
+                        fetch(_mm_add_epi32(r0, c1)),
+                        fetch(_mm_add_epi32(r1, c0)),
+                        fetch(_mm_add_epi32(r1, c1)),
+                    ]
+                };
+                let v = |d: __m128| _mm_and_ps(_mm_cmple_ps(reference, d), one);
                 let (na, nb) = (_mm_sub_ps(one, a), _mm_sub_ps(one, b));
-                let bottom =
-                    _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r0, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r0, c1)), a));
-                let top = _mm_add_ps(_mm_mul_ps(v(_mm_add_epi32(r1, c0)), na), _mm_mul_ps(v(_mm_add_epi32(r1, c1)), a));
+                let bottom = _mm_add_ps(_mm_mul_ps(v(texels[0]), na), _mm_mul_ps(v(texels[1]), a));
+                let top = _mm_add_ps(_mm_mul_ps(v(texels[2]), na), _mm_mul_ps(v(texels[3]), a));
                 _mm_add_ps(_mm_mul_ps(bottom, nb), _mm_mul_ps(top, b))
             });
             let out = _mm_or_ps(_mm_and_ps(valid, f), _mm_andnot_ps(valid, one));
