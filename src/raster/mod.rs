@@ -514,6 +514,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let flat = VS::FLAT;
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
+        tile.open();
         for b in &batches {
             let list = b.tile_list(t);
             for (k, &i) in list.iter().enumerate() {
@@ -529,13 +530,10 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             }
         }
     };
-    // Tiles some primitive reaches may change: the next clear must refill them.
-    for t in 0..ntiles {
-        if batches.iter().any(|b| b.offsets[t] != b.offsets[t + 1]) {
-            fb.touch(t);
-        }
-    }
-    let tiles = fb.tiles_mut();
+    // Tiles some primitive reaches may change (the next clear must refill them) and are
+    // filled first where a clear is still pending.
+    let reached: Vec<bool> = (0..ntiles).map(|t| batches.iter().any(|b| b.offsets[t] != b.offsets[t + 1])).collect();
+    let tiles = fb.tiles_for_draw(&reached);
     debug_assert_eq!(tiles.len(), ntiles);
     if parallel && tiles.len() > 1 {
         tiles.into_par_iter().enumerate().for_each(run_tile);

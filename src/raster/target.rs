@@ -38,8 +38,9 @@ pub struct Framebuffer {
     pub height: usize,
     pub tiles_x: usize,
     pub tiles_y: usize,
-    /// Tile-major storage. Code that writes these directly (tests) must call `touch_all`, so
-    /// that the next clear does not skip what it wrote.
+    /// Tile-major storage. Code that writes these directly (tests) must first call
+    /// `resolve_clears` (a tile may still await its clear) and afterwards `touch_all`, so that
+    /// the next clear does not skip what it wrote.
     pub(crate) color: Vec<[f32; 4]>,
     pub(crate) depth: Vec<f32>,
     pub(crate) stencil: Vec<u8>,
@@ -51,6 +52,13 @@ pub struct Framebuffer {
     /// written since its last clear. A clear to the value an attachment already holds fills
     /// only these tiles (the shadow map's untouched border, the image's background).
     pub(crate) dirty: Vec<u8>,
+    /// Per tile: bit a set when attachment a holds its `cleared` value in every pixel but the
+    /// storage has not been filled yet. Clears are deferred so that a tile is filled by the
+    /// thread that rasterizes it, just before its first primitive (the fill then leaves the
+    /// tile in that core's cache instead of streaming the whole target through memory once
+    /// more), and tiles no primitive reaches are never filled; read-back gives such a tile's
+    /// clear value, and a texture made of the target is filled first.
+    pending: Vec<u8>,
 }
 
 /// Why a target cannot be made.
@@ -84,7 +92,35 @@ impl Framebuffer {
             attachments,
             cleared: [Some(color_bits([0.0; 4])), Some(1f32.to_bits() as u128), Some(0)],
             dirty: vec![0; tiles_x * tiles_y],
+            pending: vec![0; tiles_x * tiles_y],
         })
+    }
+
+    /// A depth-only target over existing storage and clear bookkeeping (a shadow-map texture's,
+    /// handed back: `Texture::into_depth_attachment`), nothing pending.
+    pub(crate) fn from_depth_storage(
+        width: usize,
+        height: usize,
+        tiles_x: usize,
+        depth: Vec<f32>,
+        cleared: [Option<u128>; 3],
+        dirty: Vec<u8>,
+    ) -> Framebuffer {
+        let tiles_y = height.div_ceil(TILE);
+        let pending = vec![0; dirty.len()];
+        Framebuffer {
+            width,
+            height,
+            tiles_x,
+            tiles_y,
+            color: vec![],
+            depth,
+            stencil: vec![],
+            attachments: Attachments::DEPTH,
+            cleared,
+            dirty,
+            pending,
+        }
     }
 
     /// The storage index of pixel (x, y).
@@ -95,45 +131,88 @@ impl Framebuffer {
     }
 
     pub fn clear_color(&mut self, c: [f32; 4]) {
-        clear(&mut self.color, c, color_bits(c), 0, &mut self.cleared, &mut self.dirty);
+        self.clear(0, color_bits(c));
     }
 
     /// glClearDepth: the value is clamped to [0, 1] as GL does.
     pub fn clear_depth(&mut self, d: f32) {
         let d = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
-        clear(&mut self.depth, d, d.to_bits() as u128, 1, &mut self.cleared, &mut self.dirty);
+        self.clear(1, d.to_bits() as u128);
     }
 
     pub fn clear_stencil(&mut self, s: u8) {
-        clear(&mut self.stencil, s, s as u128, 2, &mut self.cleared, &mut self.dirty);
+        self.clear(2, s as u128);
+    }
+
+    /// A clear of attachment `a` to the value with `bits`: every tile that may differ from it
+    /// is marked pending (filled when a draw first reaches it, or on `resolve_clears`); a clear
+    /// to the value the attachment already holds leaves its untouched tiles alone.
+    fn clear(&mut self, a: usize, bits: u128) {
+        let bit = 1u8 << a;
+        let same = self.cleared[a] == Some(bits);
+        for (d, p) in self.dirty.iter_mut().zip(&mut self.pending) {
+            if !same || *d & bit != 0 {
+                *p |= bit;
+            }
+            *d &= !bit;
+        }
+        self.cleared[a] = Some(bits);
+    }
+
+    /// Fills every pending tile with its clear value (before the storage is used directly).
+    pub(crate) fn resolve_clears(&mut self) {
+        let values = self.clear_values();
+        let pending = std::mem::take(&mut self.pending);
+        fill_pending(&mut self.color, &pending, 0, values.0);
+        fill_pending(&mut self.depth, &pending, 1, values.1);
+        fill_pending(&mut self.stencil, &pending, 2, values.2);
+        self.pending = vec![0; pending.len()];
+    }
+
+    /// The values the attachments were last cleared to.
+    fn clear_values(&self) -> ([f32; 4], f32, u8) {
+        let c = self.cleared[0].unwrap_or(0);
+        let color = [0, 1, 2, 3].map(|k| f32::from_bits((c >> (32 * k)) as u32));
+        (color, f32::from_bits(self.cleared[1].unwrap_or(0) as u32), self.cleared[2].unwrap_or(0) as u8)
     }
 
     /// Marks every tile of every attachment as possibly written (after direct writes).
     pub fn touch_all(&mut self) {
+        debug_assert!(self.pending.iter().all(|&p| p == 0), "direct writes need resolve_clears first");
         self.dirty.fill(0b111);
     }
 
-    /// Marks tile t of every attachment as possibly written (the rasterizer, for each tile
-    /// that some primitive of a draw reaches).
+    /// Marks tile t of every attachment as possibly written (after direct writes).
+    #[cfg(test)]
     pub(crate) fn touch(&mut self, t: usize) {
+        debug_assert!(self.pending[t] == 0, "direct writes need resolve_clears first");
         self.dirty[t] = 0b111;
     }
 
+    /// Whether pixel storage index i lies in a tile whose attachment a awaits its clear.
+    #[inline]
+    fn is_pending(&self, i: usize, a: usize) -> bool {
+        self.pending[i / TILE_PIXELS] & (1 << a) != 0
+    }
+
     pub fn color_at(&self, x: usize, y: usize) -> [f32; 4] {
-        self.color[self.index(x, y)]
+        let i = self.index(x, y);
+        if self.is_pending(i, 0) { self.clear_values().0 } else { self.color[i] }
     }
 
     pub fn depth_at(&self, x: usize, y: usize) -> f32 {
-        self.depth[self.index(x, y)]
+        let i = self.index(x, y);
+        if self.is_pending(i, 1) { self.clear_values().1 } else { self.depth[i] }
     }
 
     pub fn stencil_at(&self, x: usize, y: usize) -> u8 {
-        self.stencil[self.index(x, y)]
+        let i = self.index(x, y);
+        if self.is_pending(i, 2) { self.clear_values().2 } else { self.stencil[i] }
     }
 
     /// glReadPixels of the colour buffer as floats: rows bottom to top.
     pub fn read_color(&self) -> Vec<[f32; 4]> {
-        self.linear(&self.color)
+        self.linear(&self.color, 0, self.clear_values().0)
     }
 
     /// glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE): each channel by GL's unorm rule
@@ -144,22 +223,27 @@ impl Framebuffer {
 
     /// glReadPixels(GL_DEPTH_COMPONENT, GL_FLOAT), rows bottom to top.
     pub fn read_depth(&self) -> Vec<f32> {
-        self.linear(&self.depth)
+        self.linear(&self.depth, 1, self.clear_values().1)
     }
 
     /// glReadPixels(GL_STENCIL_INDEX, GL_UNSIGNED_BYTE), rows bottom to top.
     pub fn read_stencil(&self) -> Vec<u8> {
-        self.linear(&self.stencil)
+        self.linear(&self.stencil, 2, self.clear_values().2)
     }
 
-    /// Tiled storage to rows, bottom to top, one tile row's run of up to TILE pixels at a time.
-    fn linear<T: Copy>(&self, buf: &[T]) -> Vec<T> {
+    /// Tiled storage of attachment a to rows, bottom to top, one tile row's run of up to TILE
+    /// pixels at a time (`cleared` for a tile still awaiting its clear).
+    fn linear<T: Copy>(&self, buf: &[T], a: usize, cleared: T) -> Vec<T> {
         let mut out = Vec::with_capacity(self.width * self.height);
         for y in 0..self.height {
             for tx in 0..self.tiles_x {
                 let start = self.index(tx * TILE, y);
                 let run = TILE.min(self.width - tx * TILE);
-                out.extend_from_slice(&buf[start..start + run]);
+                if self.is_pending(start, a) {
+                    out.extend(std::iter::repeat_n(cleared, run));
+                } else {
+                    out.extend_from_slice(&buf[start..start + run]);
+                }
             }
         }
         out
@@ -199,9 +283,19 @@ impl Framebuffer {
         crate::io::write_atomic(path, bytes.get_ref())
     }
 
-    /// Disjoint per-tile views for the rasterizer.
-    pub(crate) fn tiles_mut(&mut self) -> Vec<TileMut<'_>> {
+    /// Disjoint per-tile views for a draw reaching the tiles t with `reached[t]`: those are
+    /// marked written, and each takes its pending clears along, to fill before its first
+    /// primitive (`TileMut::open`); the others keep theirs.
+    pub(crate) fn tiles_for_draw(&mut self, reached: &[bool]) -> Vec<TileMut<'_>> {
         let ntiles = self.tiles_x * self.tiles_y;
+        let values = self.clear_values();
+        let mut fill = vec![0u8; ntiles];
+        for t in 0..ntiles {
+            if reached[t] {
+                fill[t] = std::mem::take(&mut self.pending[t]);
+                self.dirty[t] = 0b111;
+            }
+        }
         let mut color = split_chunks(&mut self.color, ntiles);
         let mut depth = split_chunks(&mut self.depth, ntiles);
         let mut stencil = split_chunks(&mut self.stencil, ntiles);
@@ -213,6 +307,8 @@ impl Framebuffer {
                 color: color.pop().flatten(),
                 depth: depth.pop().flatten(),
                 stencil: stencil.pop().flatten(),
+                fill: fill[t],
+                values,
             });
         }
         out.reverse();
@@ -224,45 +320,16 @@ fn color_bits(c: [f32; 4]) -> u128 {
     c.iter().enumerate().fold(0, |acc, (k, v)| acc | (v.to_bits() as u128) << (32 * k))
 }
 
-/// A clear of attachment `a` to `v` (whose bits are `bits`): when the attachment already holds
-/// `v` outside its dirty tiles, only those are filled, otherwise all; either way every element
-/// ends equal to `v`. Large buffers are filled a run of tiles per task (every element gets the
-/// same constant, so the threads cannot change the result); small ones — the hemi-cube's
-/// faces, cleared on a thread that is already one of many — in place.
-fn clear<T: Copy + Send + Sync>(
-    buf: &mut [T],
-    v: T,
-    bits: u128,
-    a: usize,
-    cleared: &mut [Option<u128>; 3],
-    dirty: &mut [u8],
-) {
+/// Fills the tiles of `buf` whose `pending` entry has bit a with `v` (a run of tiles per task
+/// for large buffers: every element gets the same constant, so threads cannot change it).
+fn fill_pending<T: Copy + Send + Sync>(buf: &mut [T], pending: &[u8], a: usize, v: T) {
     use rayon::prelude::*;
-    const PAR: usize = 1 << 18;
-    let parallel = buf.len() >= PAR && rayon::current_num_threads() > 1;
-    let bit = 1u8 << a;
-    if cleared[a] == Some(bits) {
-        let tiles = buf.chunks_mut(TILE_PIXELS).zip(dirty.iter_mut()).filter(|(_, d)| **d & bit != 0);
-        if parallel {
-            tiles.par_bridge().for_each(|(c, d)| {
-                c.fill(v);
-                *d &= !bit;
-            });
-        } else {
-            tiles.for_each(|(c, d)| {
-                c.fill(v);
-                *d &= !bit;
-            });
-        }
-        return;
-    }
-    if parallel {
-        buf.par_chunks_mut(PAR / 4).for_each(|c| c.fill(v));
+    let owed = |p: &u8| *p & (1 << a) != 0;
+    if buf.len() >= 1 << 18 && rayon::current_num_threads() > 1 {
+        buf.par_chunks_mut(TILE_PIXELS).zip(pending.par_iter()).filter(|(_, p)| owed(p)).for_each(|(c, _)| c.fill(v));
     } else {
-        buf.fill(v);
+        buf.chunks_mut(TILE_PIXELS).zip(pending).filter(|(_, p)| owed(p)).for_each(|(c, _)| c.fill(v));
     }
-    cleared[a] = Some(bits);
-    dirty.iter_mut().for_each(|d| *d &= !bit);
 }
 
 fn split_chunks<T>(buf: &mut [T], ntiles: usize) -> Vec<Option<&mut [T]>> {
@@ -276,9 +343,36 @@ pub(crate) struct TileMut<'a> {
     pub color: Option<&'a mut [[f32; 4]]>,
     pub depth: Option<&'a mut [f32]>,
     pub stencil: Option<&'a mut [u8]>,
+    /// Attachments (bit a) still to be filled with their clear value before the first write.
+    fill: u8,
+    values: ([f32; 4], f32, u8),
 }
 
 impl TileMut<'_> {
+    /// Fills the attachments whose clear this tile still owes (before its first primitive).
+    #[inline]
+    pub fn open(&mut self) {
+        if self.fill == 0 {
+            return;
+        }
+        if self.fill & 1 != 0
+            && let Some(c) = self.color.as_deref_mut()
+        {
+            c.fill(self.values.0);
+        }
+        if self.fill & 2 != 0
+            && let Some(d) = self.depth.as_deref_mut()
+        {
+            d.fill(self.values.1);
+        }
+        if self.fill & 4 != 0
+            && let Some(s) = self.stencil.as_deref_mut()
+        {
+            s.fill(self.values.2);
+        }
+        self.fill = 0;
+    }
+
     /// The per-fragment depth and stencil operations on pixel `i` of this tile.
     #[inline(always)]
     pub fn depth_stencil(&mut self, i: usize, state: &super::state::RasterState, front: bool, z: f32) -> bool {
@@ -330,22 +424,65 @@ mod tests {
         fb.color[t * TILE_PIXELS + 5] = [1.0; 4];
         fb.touch(t);
         fb.clear_depth(1.0); // same value: only the written tile is refilled
-        assert!(fb.depth.iter().all(|&d| d == 1.0));
+        assert_eq!(fb.pending.iter().filter(|&&p| p != 0).count(), 1);
+        assert!(fb.read_depth().iter().all(|&d| d == 1.0));
         assert_eq!(fb.dirty[t], 0b101);
+        fb.resolve_clears();
+        assert!(fb.depth.iter().all(|&d| d == 1.0));
         fb.clear_depth(0.5); // another value: everything
-        assert!(fb.depth.iter().all(|&d| d == 0.5));
+        assert!(fb.pending.iter().all(|&p| p == 0b010));
+        assert!(fb.read_depth().iter().all(|&d| d == 0.5) && fb.depth_at(3, 4) == 0.5);
         fb.clear_color([0.0; 4]);
-        assert!(fb.color.iter().all(|&c| c == [0.0; 4]));
+        assert!(fb.read_color().iter().all(|&c| c == [0.0; 4]));
         fb.clear_color([0.2, 0.3, 0.4, 1.0]);
-        assert!(fb.color.iter().all(|&c| c == [0.2, 0.3, 0.4, 1.0]));
+        assert!(fb.read_color().iter().all(|&c| c == [0.2, 0.3, 0.4, 1.0]));
+        assert_eq!(fb.color_at(199, 129), [0.2, 0.3, 0.4, 1.0]);
         // -0.0 and 0.0 are different clear values (the bits are compared, not the numbers).
         fb.clear_depth(0.0);
         fb.clear_depth(-0.0);
+        assert!(fb.read_depth().iter().all(|&d| d.to_bits() == (-0.0f32).to_bits()));
+        fb.resolve_clears();
         assert!(fb.depth.iter().all(|&d| d.to_bits() == (-0.0f32).to_bits()));
+        assert!(fb.color.iter().all(|&c| c == [0.2, 0.3, 0.4, 1.0]));
         fb.stencil[3] = 9;
         fb.touch_all();
         fb.clear_stencil(0);
+        assert_eq!(fb.stencil_at(3, 0), 0);
+        fb.resolve_clears();
         assert!(fb.stencil.iter().all(|&s| s == 0));
+    }
+
+    /// A deferred clear is owed by the tiles a draw reaches (filled before their first
+    /// primitive) and kept by the others: a draw into part of a cleared target reads back as
+    /// the clear everywhere it did not write, the reached tiles filled and the rest untouched
+    /// in storage.
+    #[test]
+    fn deferred_clears_fill_the_tiles_a_draw_reaches() {
+        use crate::raster::{CompareFunc, Exec, NoColor, RasterState, Topology, VertexShader, VsOut};
+        struct Pass;
+        impl VertexShader<0> for Pass {
+            type Vertex = [f32; 4];
+            fn shade(&self, v: &[f32; 4]) -> VsOut<0> {
+                VsOut { position: *v, varyings: [] }
+            }
+        }
+        let (w, h) = (300, 200);
+        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+        fb.resolve_clears();
+        fb.depth.fill(7.0); // storage garbage a clear must hide
+        fb.touch_all();
+        fb.clear_depth(0.75);
+        // A small triangle in the lower-left tile only, in front (z = 0.5 → depth 0.75·…).
+        let v = [[-0.95f32, -0.95, 0.0, 1.0], [-0.7, -0.95, 0.0, 1.0], [-0.95, -0.7, 0.0, 1.0]];
+        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        crate::raster::draw(&mut fb, &st, &Pass, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+        assert_eq!(fb.pending[0], 0, "the reached tile was filled");
+        assert!(fb.pending[1..].iter().all(|&p| p == 0b010), "the others still owe the clear");
+        assert!(fb.depth[TILE_PIXELS..].iter().all(|&d| d == 7.0));
+        let read = fb.read_depth();
+        assert_eq!(read.iter().filter(|&&d| d == 0.5).count(), read.iter().filter(|&&d| d != 0.75).count());
+        assert!(read.contains(&0.5) && read.iter().all(|&d| d == 0.5 || d == 0.75));
+        assert!(fb.depth[..TILE_PIXELS].iter().all(|&d| d == 0.5 || d == 0.75));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 
 use super::setup::floor_i64;
 use super::state::CompareFunc;
-use super::target::{Attachments, Framebuffer, TILE, TILE_PIXELS};
+use super::target::{Framebuffer, TILE, TILE_PIXELS};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -431,10 +431,12 @@ impl Texture {
 
     /// The depth attachment of `fb` as an R32F texture without mipmaps, sampled in place (the
     /// storage moves, nothing is copied): GL's depth texture attached to an FBO.
-    pub fn from_depth_attachment(fb: Framebuffer) -> Result<Texture, String> {
+    pub fn from_depth_attachment(mut fb: Framebuffer) -> Result<Texture, String> {
         if !fb.attachments.depth {
             return Err("the framebuffer has no depth attachment to sample".into());
         }
+        // Sampling reads the storage: clears still pending are done now.
+        fb.resolve_clears();
         let base = Level {
             width: fb.width,
             height: fb.height,
@@ -453,18 +455,14 @@ impl Texture {
     pub fn into_depth_attachment(self) -> Option<Framebuffer> {
         let base = self.levels.into_iter().next()?;
         match base.data {
-            Texels::RedTiled { data, tiles_x, clears } => Some(Framebuffer {
-                width: base.width,
-                height: base.height,
+            Texels::RedTiled { data, tiles_x, clears } => Some(Framebuffer::from_depth_storage(
+                base.width,
+                base.height,
                 tiles_x,
-                tiles_y: base.height.div_ceil(TILE),
-                color: vec![],
-                depth: data,
-                stencil: vec![],
-                attachments: Attachments::DEPTH,
-                cleared: clears.cleared,
-                dirty: clears.dirty,
-            }),
+                data,
+                clears.cleared,
+                clears.dirty,
+            )),
             _ => None,
         }
     }
@@ -826,6 +824,7 @@ fn check_size(width: usize, height: usize, n: usize) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raster::target::Attachments;
 
     fn checker() -> Texture {
         // 4×2: texel (i, j) red = i·64, green = j·255.
@@ -1034,6 +1033,7 @@ mod tests {
         let (w, h) = (300, 200);
         let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
         fb.clear_depth(0.625);
+        fb.resolve_clears();
         for (tx, ty) in [(1, 1), (2, 1), (4, 3), (0, 0)] {
             for y in ty * TILE..((ty + 1) * TILE).min(h) {
                 for x in tx * TILE..((tx + 1) * TILE).min(w) {
