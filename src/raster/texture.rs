@@ -660,7 +660,9 @@ impl Level {
             // [−2, size + 1] ⊂ [−2^15, 2^15), where a lane's two 16-bit halves clamp to the
             // same result as the 32-bit value would (a negative value's halves are both < 0).
             let axis = |u: __m128, n: usize| -> (__m128i, __m128i, __m128) {
-                let (floor, weight) = if n.is_power_of_two() { pcf_axis_pow2(u, n) } else { pcf_axis_f64(u, n) };
+                // (n ≥ 1; `is_power_of_two` counts bits, a libcall-like loop without POPCNT.)
+                let pow2 = n & (n - 1) == 0;
+                let (floor, weight) = if pow2 { pcf_axis_pow2(u, n) } else { pcf_axis_f64(u, n) };
                 let (zero_i, last) = (_mm_setzero_si128(), _mm_set1_epi32(n as i32 - 1));
                 let edge = |i: __m128i| _mm_min_epi16(_mm_max_epi16(i, zero_i), last);
                 (edge(floor), edge(_mm_add_epi32(floor, _mm_set1_epi32(1))), weight)
