@@ -233,7 +233,6 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     if covered == 0 {
         return;
     }
-    let lanes = [(xq, yq), (xq + 1, yq), (xq, yq + 1), (xq + 1, yq + 1)];
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     let rx = [xq as f64 + 0.5 - ox, (xq + 1) as f64 + 0.5 - ox];
     let ry = [yq as f64 + 0.5 - oy, (yq + 1) as f64 + 0.5 - oy];
@@ -281,12 +280,9 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     let inv_w = tri.inv_w.at4(rx, ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
     let q = Quad::interpolated(
-        [
-            [lanes[0].0 as f32 + 0.5, lanes[0].1 as f32 + 0.5, z[0], inv_w[0] as f32],
-            [lanes[1].0 as f32 + 0.5, lanes[1].1 as f32 + 0.5, z[1], inv_w[1] as f32],
-            [lanes[2].0 as f32 + 0.5, lanes[2].1 as f32 + 0.5, z[2], inv_w[2] as f32],
-            [lanes[3].0 as f32 + 0.5, lanes[3].1 as f32 + 0.5, z[3], inv_w[3] as f32],
-        ],
+        (xq, yq),
+        &z,
+        &inv_w,
         tri.front,
         Interpolant { planes: &tri.var_w, rx, ry, w, flat: flat_mask },
     );

@@ -78,13 +78,21 @@ impl<const V: usize> Fragment<'_, V> {
 /// Varyings are computed when read: a quad from the rasterizer holds the triangle's planes
 /// and evaluates varying k for its four lanes in `varying(k)` (the same operations as
 /// interpolating every varying up front, so the same bits), so a shader pays only for the
-/// varyings it reads on the path it takes. Read each varying once and keep it.
+/// varyings it reads on the path it takes. Read each varying once and keep it. gl_FragCoord
+/// likewise (`frag_coord`): most shaders never read it.
 #[derive(Clone, Copy, Debug)]
 pub struct Quad<'a, const V: usize> {
-    /// gl_FragCoord of each lane.
-    pub frag_coord: [[f32; 4]; 4],
     pub front_facing: bool,
+    coord: Coord<'a>,
     varyings: Varyings<'a, V>,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Coord<'a> {
+    /// coord[l]: gl_FragCoord of lane l.
+    Values([[f32; 4]; 4]),
+    /// From the rasterizer: the quad's lower-left pixel, and each lane's window depth and 1/w.
+    Pixels { x: i64, y: i64, z: &'a [f32; 4], inv_w: &'a [f64; 4] },
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -109,11 +117,31 @@ pub(crate) struct Interpolant<'a, const V: usize> {
 impl<'a, const V: usize> Quad<'a, V> {
     /// A quad with its varyings given: `varyings[k][l]` is varying k at lane l.
     pub fn new(frag_coord: [[f32; 4]; 4], front_facing: bool, varyings: &'a [[f32; 4]; V]) -> Self {
-        Quad { frag_coord, front_facing, varyings: Varyings::Values(varyings) }
+        Quad { front_facing, coord: Coord::Values(frag_coord), varyings: Varyings::Values(varyings) }
     }
 
-    pub(crate) fn interpolated(frag_coord: [[f32; 4]; 4], front_facing: bool, planes: Interpolant<'a, V>) -> Self {
-        Quad { frag_coord, front_facing, varyings: Varyings::Planes(planes) }
+    /// The rasterizer's quad with lower-left pixel (x, y): lane l's gl_FragCoord is
+    /// (x + l % 2 + 0.5, y + l / 2 + 0.5, z[l], inv_w[l]).
+    pub(crate) fn interpolated(
+        (x, y): (i64, i64),
+        z: &'a [f32; 4],
+        inv_w: &'a [f64; 4],
+        front_facing: bool,
+        planes: Interpolant<'a, V>,
+    ) -> Self {
+        Quad { front_facing, coord: Coord::Pixels { x, y, z, inv_w }, varyings: Varyings::Planes(planes) }
+    }
+
+    /// gl_FragCoord of lane l: the pixel centre, window depth, 1/w.
+    #[inline]
+    pub fn frag_coord(&self, l: usize) -> [f32; 4] {
+        match self.coord {
+            Coord::Values(c) => c[l],
+            Coord::Pixels { x, y, z, inv_w } => {
+                let (px, py) = (x + (l & 1) as i64, y + (l >> 1) as i64);
+                [px as f32 + 0.5, py as f32 + 0.5, z[l], inv_w[l] as f32]
+            }
+        }
     }
 
     /// Varying k at the four lanes. From the rasterizer: GL/Vulkan's perspective-correct
@@ -152,7 +180,7 @@ impl<'a, const V: usize> Quad<'a, V> {
     #[inline]
     pub fn fragment<'b>(&self, l: usize, by_lane: &'b [[f32; V]; 4]) -> Fragment<'b, V> {
         Fragment {
-            frag_coord: self.frag_coord[l],
+            frag_coord: self.frag_coord(l),
             front_facing: self.front_facing,
             varyings: by_lane[l],
             quad: by_lane,
