@@ -63,7 +63,7 @@ impl TileRect {
 /// costs more than a few rows of `span`. Both give the same spans (tested).
 enum Rows {
     Walk(super::setup::SpanWalker),
-    Each { x0: i64, x1: i64 },
+    Each(super::setup::RowSpans),
 }
 
 /// Rows from which walking pays for its set-up.
@@ -72,15 +72,19 @@ const WALK_MIN_ROWS: i64 = 8;
 impl Rows {
     #[inline]
     fn new<const V: usize>(tri: &Tri<V>, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
-        if y1 - y0 >= WALK_MIN_ROWS { Rows::Walk(tri.spans_from(y0, x0, x1)) } else { Rows::Each { x0, x1 } }
+        if y1 - y0 >= WALK_MIN_ROWS {
+            Rows::Walk(tri.spans_from(y0, x0, x1))
+        } else {
+            Rows::Each(tri.row_spans(y0, x0, x1))
+        }
     }
 
     /// Row y's span; rows must come in order from y0.
     #[inline]
-    fn next<const V: usize>(&mut self, tri: &Tri<V>, y: i64) -> (i64, i64) {
+    fn next<const V: usize>(&mut self, tri: &Tri<V>, _y: i64) -> (i64, i64) {
         match self {
             Rows::Walk(w) => w.next_row(),
-            Rows::Each { x0, x1 } => tri.span(y, *x0, *x1),
+            Rows::Each(e) => e.next_row(tri),
         }
     }
 }

@@ -267,7 +267,6 @@ impl<const V: usize> Tri<V> {
         if xlo >= xhi {
             return (xlo, xlo);
         }
-        const STEEP: u64 = 1 << (30 - SUBPIXEL_BITS);
         if (self.ea[0].unsigned_abs() | self.ea[1].unsigned_abs() | self.ea[2].unsigned_abs()) >= STEEP {
             return self.span_search(y, xlo, xhi);
         }
@@ -386,10 +385,93 @@ impl<const V: usize> Tri<V> {
         SpanWalker { edges, xlo, xhi }
     }
 
+    /// `span` for the rows y0, y0 + 1, … in turn (`RowSpans::next_row`), with what does not
+    /// change from row to row found once: each edge's value at the row start is carried by an
+    /// exact integer step, and its estimate multiplies by the edge's reciprocal instead of
+    /// dividing. The same spans (`row_spans_are_the_spans`): the estimate's relative error
+    /// grows from about 2^−52 to 2^−51, still far below a root's 2^−30 from an integer.
+    #[inline]
+    pub fn row_spans(&self, y0: i64, xlo: i64, xhi: i64) -> RowSpans {
+        let py = y0 * SUB + HALF;
+        let steep = (self.ea[0].unsigned_abs() | self.ea[1].unsigned_abs() | self.ea[2].unsigned_abs()) >= STEEP;
+        let mut edges = [RowEdge::default(); 3];
+        for i in 0..3 {
+            let a = self.ea[i];
+            let step = a * SUB;
+            // A horizontal edge multiplies by 1 instead of 1/0 (its estimate is not used).
+            let divisor = step | (step == 0) as i64;
+            edges[i] = RowEdge {
+                k: a * HALF + self.eb[i] * py + self.ec[i],
+                dk: self.eb[i] * SUB,
+                step,
+                neg_inv: -1.0 / divisor as f64,
+            };
+        }
+        RowSpans { edges, xlo, xhi, y: y0, elo: (xlo - 1) as f64, ehi: (xhi + 1) as f64, steep }
+    }
+
     /// Whether the centre of pixel (x, y) is covered: the per-pixel form of `span`, for tests.
     pub fn covers(&self, x: i64, y: i64) -> bool {
         let (px, py) = (x * SUB + HALF, y * SUB + HALF);
         (0..3).all(|i| self.ea[i] * px + self.eb[i] * py + self.ec[i] >= 0)
+    }
+}
+
+/// Edges at least this tall (in sub-pixels: |a| = |dy|) are beyond `span`'s estimate
+/// argument (|step| < 2^30) and searched instead.
+const STEEP: u64 = 1 << (30 - SUBPIXEL_BITS);
+
+/// One edge in `RowSpans`: E(x) = step·x + k on the current row, k rising by dk a row;
+/// neg_inv = −1/step (1 for a horizontal edge).
+#[derive(Clone, Copy, Debug, Default)]
+struct RowEdge {
+    k: i64,
+    dk: i64,
+    step: i64,
+    neg_inv: f64,
+}
+
+/// The spans of consecutive rows of one triangle, each found as `span` finds it
+/// (`Tri::row_spans`).
+pub struct RowSpans {
+    edges: [RowEdge; 3],
+    xlo: i64,
+    xhi: i64,
+    y: i64,
+    elo: f64,
+    ehi: f64,
+    /// An edge too tall for the estimate: every row goes to `span_search`.
+    steep: bool,
+}
+
+impl RowSpans {
+    /// The next row's span [lo, hi) (empty when lo ≥ hi).
+    #[inline]
+    pub fn next_row<const V: usize>(&mut self, tri: &Tri<V>) -> (i64, i64) {
+        let (xlo, xhi) = (self.xlo, self.xhi);
+        let y = self.y;
+        self.y += 1;
+        if self.steep || xlo >= xhi {
+            return if xlo >= xhi { (xlo, xlo) } else { tri.span_search(y, xlo, xhi) };
+        }
+        let (mut lo, mut hi) = (xlo, xhi);
+        let mut outside = false;
+        for e in &mut self.edges {
+            let (k, step) = (e.k, e.step);
+            e.k += e.dk;
+            let x = k as f64 * e.neg_inv;
+            let x = if x > self.elo { x } else { self.elo };
+            let x = if x < self.ehi { x } else { self.ehi };
+            // SAFETY: x lies in [xlo − 1, xhi + 1], finite and well inside i64.
+            let x0: i64 = unsafe { x.to_int_unchecked() };
+            let covered = step * x0 + k >= 0;
+            let first = x0 + !covered as i64;
+            let end = x0 + covered as i64;
+            lo = if (step > 0) & (first > lo) { first } else { lo };
+            hi = if (step < 0) & (end < hi) { end } else { hi };
+            outside |= (step == 0) & (k < 0);
+        }
+        (lo, if outside { lo } else { hi })
     }
 }
 
@@ -607,6 +689,43 @@ mod tests {
             }
         }
         assert!(rows > 1_000_000 && spanned > 200_000, "{rows} rows, {spanned} non-empty");
+    }
+
+    /// `RowSpans` against `span`, row by row, on the walker test's triangles and on
+    /// far-reaching ones (steep edges, searched).
+    #[test]
+    fn row_spans_are_the_spans() {
+        let mut rng = crate::test_rng::XorShift::new(0x1f83_d9ab_fb41_bd6bu64);
+        let mut rnd = move |n: i64| rng.below(n);
+        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
+        let (mut rows, mut spanned) = (0, 0);
+        for case in 0..40_000 {
+            let size = [3, 12, 40, 200, 1 << 16][case % 5] * SUB;
+            let mut c = || match case % 3 {
+                0 => (rnd(size) / SUB) * SUB + HALF,
+                _ => rnd(size),
+            };
+            let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
+            if case % 7 == 0 {
+                let (a, b) = (v[0], v[1]);
+                v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
+            }
+            let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
+            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp) else {
+                continue;
+            };
+            let px = (size / SUB).min(300);
+            let (xlo, xhi, y0) = (rnd(px + 4) - 2, rnd(px + 4) - 2 + rnd(px + 2), rnd(px + 4) - 2);
+            let mut each = t.row_spans(y0, xlo, xhi);
+            for y in y0..y0 + 12 {
+                let (got, want) = (each.next_row(&t), t.span(y, xlo, xhi));
+                let empty = |s: (i64, i64)| s.0 >= s.1;
+                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: {got:?}, span {want:?}");
+                rows += 1;
+                spanned += !empty(want) as usize;
+            }
+        }
+        assert!(rows > 400_000 && spanned > 30_000, "{rows} rows, {spanned} non-empty");
     }
 
     /// The walk's arithmetic on its own: q after j steps is ⌊(m + j·dm)/d⌋ exactly, including
