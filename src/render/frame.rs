@@ -209,6 +209,9 @@ pub struct Renderer<'a> {
     pub height: usize,
     /// What the shadow frustum is fitted to: the casters' and receivers' bounds.
     pub shadow_bounds: (DVec3, DVec3),
+    /// The camera's view and projection (`camera`; found once: the default camera looks at
+    /// the scene's bounds, a pass over every vertex).
+    pub view_projection: (DMat4, DMat4),
 }
 
 /// The camera's view and projection: the scene's [camera], or one looking at the scene's
@@ -318,7 +321,8 @@ impl<'a> Renderer<'a> {
             .filter(|&i| scene.objects[i].casts_shadow || scene.objects[i].receives_shadow)
             .collect();
         let shadow_bounds = shadow::fit_bounds(scene, &fit);
-        Ok(Renderer { scene, plan, objects, light, width, height, shadow_bounds })
+        let view_projection = camera(scene, width as f64 / height as f64);
+        Ok(Renderer { scene, plan, objects, light, width, height, shadow_bounds, view_projection })
     }
 
     /// The inputs of hybrid frame k (with its shadow pass when planned and `shadow`).
@@ -333,7 +337,7 @@ impl<'a> Renderer<'a> {
                 light_sh[c][i] = (*v * color[c] as f64) as f32;
             }
         }
-        let (view, proj) = camera(scene, self.width as f64 / self.height as f64);
+        let (view, proj) = self.view_projection;
         let nm = DMat3::from_mat4(view);
         let light_eye = (nm * dir).normalize();
         let shadow = (shadow && self.plan.shadow_pass).then(|| {
@@ -425,7 +429,7 @@ impl<'a> Renderer<'a> {
         let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).expect("image size validated by the scene");
         let bg = scene.image.background;
         fb.clear_color([bg[0], bg[1], bg[2], 1.0]);
-        let (view, proj) = camera(scene, w as f64 / h as f64);
+        let (view, proj) = self.view_projection;
         let light_eye = (DMat3::from_mat4(view) * dir).normalize();
         let mut st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
         if mode == Mode::Wireframe {
