@@ -300,7 +300,13 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         if let Some(col) = tile.color.as_deref_mut() {
             let quad = &mut col[base..base + TILE + 2];
             let offsets = [0, 1, TILE, TILE + 1];
-            if state.color_mask == [true; 4] && colors.iter().all(Option::is_some) {
+            let opaque = state.color_mask == [true; 4] && colors.iter().all(Option::is_some);
+            if opaque && alive == 0xf {
+                // A whole quad (most of a large triangle's): plain stores.
+                for l in 0..4 {
+                    quad[offsets[l]] = colors[l].unwrap_or([0.0; 4]);
+                }
+            } else if opaque {
                 // Every lane is written, a dead one with the colour it holds (a no-op: this
                 // thread owns the tile): a branch per lane on coverage mispredicted on every
                 // partly covered quad.
