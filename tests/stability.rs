@@ -269,6 +269,41 @@ fn lights_along_the_axes_and_poles() {
     }
 }
 
+/// Rotations between nearly opposite directions (where Rodrigues' 1/(1 + a·b) loses its
+/// digits): from +z to directions 10^−1 … 10^−9 rad from −z, and the case a random search
+/// found (θ = 3.1390139…, 0.15° from the pole, 3e-11 off before the half-turn split). Each
+/// rotation takes +z to its target, is orthonormal, and rotates a zonal cone onto the cone
+/// projected along the target.
+#[test]
+fn rotations_between_nearly_opposite_directions() {
+    use prtref::sh::rotate;
+    let bands = 6;
+    let z = zonal::cone(bands, 2.113521953275619);
+    let from = [0.0, 0.0, 1.0];
+    let zc = zonal::to_axis(&z, from);
+    let mut offsets: Vec<f64> = (1..=9).map(|e| 10f64.powi(-e)).collect();
+    offsets.push(PI - 3.1390139045006986);
+    for (k, d) in offsets.iter().enumerate() {
+        let (t, p) = (PI - d, k as f64 * 0.7);
+        let to = [libm::sin(t) * libm::cos(p), libm::sin(t) * libm::sin(p), libm::cos(t)];
+        let r = rotate::rotation_between(from, to);
+        let img = rotate::mat_vec(&r, from);
+        for i in 0..3 {
+            assert!((img[i] - to[i]).abs() < 1e-14, "offset {d:e}: R·a = {img:?}, want {to:?}");
+            for j in 0..3 {
+                let dot: f64 = (0..3).map(|m| r[m][i] * r[m][j]).sum();
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((dot - want).abs() < 1e-14, "offset {d:e}: RᵀR[{i}][{j}] = {dot}");
+            }
+        }
+        let rotated = ShRotation::between(bands, from, to).apply(&zc);
+        let direct = zonal::to_axis(&z, to);
+        for i in 0..bands * bands {
+            assert!((rotated[i] - direct[i]).abs() < 1e-12, "offset {d:e} i={i}: {} vs {}", rotated[i], direct[i]);
+        }
+    }
+}
+
 // ---------------------------------------------------------------- rasterisation
 
 fn stencil_of(w: usize, h: usize, verts: &[([f32; 4], f32)], idx: &[u32]) -> Vec<u8> {

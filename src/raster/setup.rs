@@ -610,9 +610,9 @@ mod tests {
     }
 
     /// Triangles reaching far outside the window (a vertex millions of pixels away, as a
-    /// huge viewport allows), the window millions of pixels from the origin and one edge
-    /// nearly horizontal: edge values near 2^62, beyond f64's exact integers, where only the
-    /// exact tests may decide a pixel.
+    /// huge viewport allows), the window a million pixels from the origin and one edge nearly
+    /// horizontal: edge values near 2^59, beyond f64's exact integers, where only the exact
+    /// tests may decide a pixel.
     #[test]
     fn spans_of_far_reaching_triangles() {
         let mut rng = crate::test_rng::XorShift::new(0x6a09_e667_f3bc_c908u64);
@@ -620,11 +620,12 @@ mod tests {
         let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let mut rows = 0;
         for case in 0..4000 {
-            // Vertices 8 million pixels out (edges too tall for `span`'s estimate, searched),
-            // or just under 16384 pixels (estimated, with steps near 2^30).
-            let far = if case % 3 == 0 { 1i64 << 31 } else { (1 << 21) - 1 - rnd(1 << 12) };
-            // The window sits millions of pixels from the origin on odd cases (edge values
-            // near 2^62), and one edge is nearly horizontal (a small step per pixel).
+            // Vertices 2 million pixels out (edges too tall for `span`'s estimate, searched),
+            // or just under 16384 pixels (estimated, with steps near 2^30). (Edge values stay
+            // below 2^62: i64 products of larger coordinates would overflow.)
+            let far = if case % 3 == 0 { 1i64 << 29 } else { (1 << 21) - 1 - rnd(1 << 12) };
+            // The window sits a million pixels from the origin on odd cases (edge values near
+            // 2^59), and one edge is nearly horizontal (a small step per pixel).
             let (ox, oy) = if case % 2 == 1 { (rnd(far / 2) / SUB, rnd(far / 2) / SUB) } else { (0, 0) };
             let near = |r: &mut dyn FnMut(i64) -> i64, o: i64| o * SUB + r(40 * SUB);
             let a = vert(near(&mut rnd, ox), near(&mut rnd, oy));

@@ -176,8 +176,10 @@ impl Framebuffer {
         (color, f32::from_bits(self.cleared[1].unwrap_or(0) as u32), self.cleared[2].unwrap_or(0) as u8)
     }
 
-    /// Marks every tile of every attachment as possibly written (after direct writes).
-    pub fn touch_all(&mut self) {
+    /// Marks every tile of every attachment as possibly written (after direct writes, which
+    /// only the crate's tests make).
+    #[cfg(test)]
+    pub(crate) fn touch_all(&mut self) {
         debug_assert!(self.pending.iter().all(|&p| p == 0), "direct writes need resolve_clears first");
         self.dirty.fill(0b111);
     }

@@ -164,16 +164,21 @@ fn ir_entry(r1: &Block, prev: &Block, l: i64, m: i64, n: i64) -> f64 {
 }
 
 /// Rodrigues' rotation taking unit `a` to unit `b`.
+///
+/// R = I + [v]× + [v]×²/(1 + c) (v = a × b, c = a·b) is used for c ≥ 0 only: as b nears −a,
+/// 1 + c keeps the rounding error of c while its value vanishes (at 0.15° from opposite the
+/// matrix was off by 3e-11). For c < 0 the rotation is a half-turn about an axis orthogonal to
+/// a (taking a to −a exactly) followed by the well-conditioned rotation from −a to b.
 pub fn rotation_between(a: [f64; 3], b: [f64; 3]) -> [[f64; 3]; 3] {
     let c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let v = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    if c < -1.0 + 1e-12 {
-        // Opposite: half-turn about any axis orthogonal to a.
+    if c < 0.0 {
         let t = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
         let mut k = [a[1] * t[2] - a[2] * t[1], a[2] * t[0] - a[0] * t[2], a[0] * t[1] - a[1] * t[0]];
         let n = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
         k.iter_mut().for_each(|x| *x /= n);
-        return axis_angle(k, std::f64::consts::PI);
+        let half = axis_angle(k, std::f64::consts::PI);
+        return mat_mul(&rotation_between([-a[0], -a[1], -a[2]], b), &half);
     }
     let f = 1.0 / (1.0 + c);
     let vx = [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]];
