@@ -79,9 +79,9 @@ impl Rows {
         }
     }
 
-    /// Row y's span; rows must come in order from y0.
+    /// The next row's span (rows y0, y0 + 1, … in turn).
     #[inline]
-    fn next<const V: usize>(&mut self, tri: &Tri<V>, _y: i64) -> (i64, i64) {
+    fn next<const V: usize>(&mut self, tri: &Tri<V>) -> (i64, i64) {
         match self {
             Rows::Walk(w) => w.next_row(),
             Rows::Each(e) => e.next_row(tri),
@@ -127,7 +127,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         }
         let mut rows = Rows::new(tri, y0, y1, x0, x1);
         for y in y0..y1 {
-            let (lo, hi) = rows.next(tri, y);
+            let (lo, hi) = rows.next(tri);
             let ry = y as f64 + 0.5 - oy;
             for x in lo..hi {
                 let i = r.local(x, y);
@@ -145,7 +145,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
         let mut spans = [(0i64, 0i64); 2];
         for (j, &y) in rows.iter().enumerate() {
             // Rows y0, y0 + 1, … in order, as `Rows` takes them.
-            spans[j] = if y >= y0 && y < y1 { walk.next(tri, y) } else { (0, 0) };
+            spans[j] = if y >= y0 && y < y1 { walk.next(tri) } else { (0, 0) };
         }
         // The pair's column range, from the non-empty spans (selects: whether a row of a
         // small triangle is empty is no pattern a predictor learns).
@@ -197,7 +197,7 @@ fn depth_rows<const V: usize>(
     let z = &tri.z;
     let mut rows = Rows::new(tri, y0, y1, x0, x1);
     for y in y0..y1 {
-        let (lo, hi) = rows.next(tri, y);
+        let (lo, hi) = rows.next(tri);
         if lo >= hi {
             continue;
         }
