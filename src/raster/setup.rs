@@ -248,6 +248,8 @@ impl<const V: usize> Tri<V> {
 
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
     /// intersected with [xlo, xhi); an empty span may come back as any (l, h) with l ≥ h.
+    /// The one-row form: the rasterizer takes a triangle's rows in turn (`row_spans`,
+    /// `spans_from`), and both are tested against this.
     ///
     /// Each edge's bound is estimated with one f64 division and settled by one exact i64
     /// test, with selects rather than branches: a small triangle's edges cross its rows at
