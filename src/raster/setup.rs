@@ -579,6 +579,15 @@ mod tests {
         }
     }
 
+    /// `span(y, xlo, xhi)` is exactly the covered pixel centres of row y within [xlo, xhi).
+    fn assert_span_is_coverage(t: &Tri<0>, y: i64, xlo: i64, xhi: i64, case: usize) {
+        let (lo, hi) = t.span(y, xlo, xhi);
+        for x in xlo - 2..xhi + 2 {
+            let want = x >= xlo && x < xhi && t.covers(x, y);
+            assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
+        }
+    }
+
     #[test]
     fn spans_are_exactly_the_covered_centres() {
         let mut rng = crate::test_rng::XorShift::new(0x853c_49e6_748f_ea9bu64);
@@ -600,11 +609,7 @@ mod tests {
             };
             for y in -2..42 {
                 let (xlo, xhi) = (rnd(30) - 5, rnd(30) + 15);
-                let (lo, hi) = t.span(y, xlo, xhi);
-                for x in xlo - 2..xhi + 2 {
-                    let want = x >= xlo && x < xhi && t.covers(x, y);
-                    assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
-                }
+                assert_span_is_coverage(&t, y, xlo, xhi, case);
                 rows += 1;
             }
         }
@@ -642,11 +647,7 @@ mod tests {
             };
             for y in oy - 2..oy + 42 {
                 let (xlo, xhi) = (ox + rnd(30) - 5, ox + rnd(30) + 15);
-                let (lo, hi) = t.span(y, xlo, xhi);
-                for x in xlo - 2..xhi + 2 {
-                    let want = x >= xlo && x < xhi && t.covers(x, y);
-                    assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
-                }
+                assert_span_is_coverage(&t, y, xlo, xhi, case);
                 rows += 1;
             }
         }
