@@ -654,6 +654,26 @@ mod tests {
         assert!(rows > 50_000);
     }
 
+    /// A random triangle within `size` sub-pixels (its vertices on pixel centres when
+    /// `snapped`), every 7th case a sliver — the third vertex a few sub-pixels off the first
+    /// edge — set up inside `clamp`.
+    fn random_triangle(
+        rnd: &mut impl FnMut(i64) -> i64,
+        case: usize,
+        size: i64,
+        snapped: bool,
+        clamp: [i64; 4],
+    ) -> Option<Tri<0>> {
+        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
+        let mut c = || if snapped { (rnd(size) / SUB) * SUB + HALF } else { rnd(size) };
+        let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
+        if case % 7 == 0 {
+            let (a, b) = (v[0], v[1]);
+            v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
+        }
+        setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp)
+    }
+
     /// The walker against `span`, row by row, over random windows and runs of rows, on
     /// triangles of every shape: sub-pixel vertices (whose edge remainders meet the carry
     /// exactly now and then — the case a walker gets wrong by one), long thin slivers, and
@@ -662,23 +682,10 @@ mod tests {
     fn walked_spans_are_the_spans() {
         let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1du64);
         let mut rnd = move |n: i64| rng.below(n);
-        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let (mut rows, mut spanned) = (0, 0);
         for case in 0..40_000 {
             let size = [3, 12, 40, 200][case % 4] * SUB;
-            let mut c = || match case % 5 {
-                0 => (rnd(size) / SUB) * SUB + HALF,
-                _ => rnd(size),
-            };
-            let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
-            if case % 7 == 0 {
-                // A sliver: the third vertex a few sub-pixels off the first edge.
-                let (a, b) = (v[0], v[1]);
-                v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
-            }
-            let Some(t) =
-                setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, [-5, -5, 300, 300])
-            else {
+            let Some(t) = random_triangle(&mut rnd, case, size, case % 5 == 0, [-5, -5, 300, 300]) else {
                 continue;
             };
             let px = size / SUB;
@@ -701,21 +708,11 @@ mod tests {
     fn row_spans_are_the_spans() {
         let mut rng = crate::test_rng::XorShift::new(0x1f83_d9ab_fb41_bd6bu64);
         let mut rnd = move |n: i64| rng.below(n);
-        let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let (mut rows, mut spanned) = (0, 0);
         for case in 0..40_000 {
             let size = [3, 12, 40, 200, 1 << 16][case % 5] * SUB;
-            let mut c = || match case % 3 {
-                0 => (rnd(size) / SUB) * SUB + HALF,
-                _ => rnd(size),
-            };
-            let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
-            if case % 7 == 0 {
-                let (a, b) = (v[0], v[1]);
-                v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
-            }
             let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
-            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp) else {
+            let Some(t) = random_triangle(&mut rnd, case, size, case % 3 == 0, clamp) else {
                 continue;
             };
             let px = (size / SUB).min(300);

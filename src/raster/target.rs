@@ -162,11 +162,10 @@ impl Framebuffer {
     /// Fills every pending tile with its clear value (before the storage is used directly).
     pub(crate) fn resolve_clears(&mut self) {
         let values = self.clear_values();
-        let pending = std::mem::take(&mut self.pending);
-        fill_pending(&mut self.color, &pending, 0, values.0);
-        fill_pending(&mut self.depth, &pending, 1, values.1);
-        fill_pending(&mut self.stencil, &pending, 2, values.2);
-        self.pending = vec![0; pending.len()];
+        fill_pending(&mut self.color, &self.pending, 0, values.0);
+        fill_pending(&mut self.depth, &self.pending, 1, values.1);
+        fill_pending(&mut self.stencil, &self.pending, 2, values.2);
+        self.pending.fill(0);
     }
 
     /// The values the attachments were last cleared to.
