@@ -603,61 +603,67 @@ fn depth_only_fast_path_matches_shaded_path() {
 
 #[test]
 fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
-    // A 12×12 grid of shared vertices (each used by up to six triangles, so the draw prepares
-    // every vertex once), some pushed outside the frustum, behind the eye or to NaN, against the
-    // same triangles with every corner its own vertex (prepared per triangle).
-    let mut rng = TestRng(17);
-    let n = 12;
-    let mut v: Vec<[f32; 8]> = vec![];
-    for j in 0..n {
-        for i in 0..n {
-            let (x, y) = (i as f32 / (n - 1) as f32 * 2.4 - 1.2, j as f32 / (n - 1) as f32 * 2.4 - 1.2);
-            let w = 1.0 + rng.f() * 0.5;
-            let z = rng.f() * 2.0 - 1.0;
-            let mut p = [x * w, y * w, z * w, w, rng.f(), rng.f(), 0.0, 0.0];
-            match (i * 7 + j * 3) % 29 {
-                0 => p[3] = -0.5,
-                1 => p[0] = f32::NAN,
-                2 => p[2] = 3.0 * w,
-                _ => {}
+    // Grids of shared vertices (each used by up to six triangles, so the draw prepares every
+    // vertex once and bins unclipped triangles of up to four tiles by their boxes alone, to be
+    // set up in each tile), some pushed outside the frustum, behind the eye or to NaN, against
+    // the same triangles with every corner its own vertex (set up once, in assembly). Three
+    // grids: 10-pixel cells, 2-pixel cells (the small-triangle coverage masks), and cells
+    // wider than two tiles (records even with shared vertices); one varying flat.
+    for (case, (n, w, h)) in [(12, 96, 80), (60, 150, 120), (4, 420, 300)].into_iter().enumerate() {
+        let mut rng = TestRng(17 + case as u64);
+        let mut v: Vec<[f32; 8]> = vec![];
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = (i as f32 / (n - 1) as f32 * 2.4 - 1.2, j as f32 / (n - 1) as f32 * 2.4 - 1.2);
+                let w = 1.0 + rng.f() * 0.5;
+                let z = rng.f() * 2.0 - 1.0;
+                let mut p = [x * w, y * w, z * w, w, rng.f(), rng.f(), 0.0, 0.0];
+                match (i * 7 + j * 3) % 29 {
+                    0 => p[3] = -0.5,
+                    1 => p[0] = f32::NAN,
+                    2 => p[2] = 3.0 * w,
+                    _ => {}
+                }
+                v.push(p);
             }
-            v.push(p);
         }
-    }
-    let mut idx = vec![];
-    for j in 0..n - 1 {
-        for i in 0..n - 1 {
-            let a = (j * n + i) as u32;
-            idx.extend_from_slice(&[a, a + 1, a + n as u32 + 1, a, a + n as u32 + 1, a + n as u32]);
+        let mut idx = vec![];
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = (j * n + i) as u32;
+                idx.extend_from_slice(&[a, a + 1, a + n as u32 + 1, a, a + n as u32 + 1, a + n as u32]);
+            }
         }
-    }
-    let unshared: Vec<[f32; 8]> = idx.iter().map(|&i| v[i as usize]).collect();
-    let seq: Vec<u32> = (0..unshared.len() as u32).collect();
-    struct Pass;
-    impl VertexShader<2> for Pass {
-        type Vertex = [f32; 8];
-        fn shade(&self, v: &[f32; 8]) -> VsOut<2> {
-            VsOut { position: [v[0], v[1], v[2], v[3]], varyings: [v[4], v[5]] }
+        let unshared: Vec<[f32; 8]> = idx.iter().map(|&i| v[i as usize]).collect();
+        let seq: Vec<u32> = (0..unshared.len() as u32).collect();
+        struct Pass;
+        impl VertexShader<2> for Pass {
+            type Vertex = [f32; 8];
+            const FLAT: u64 = 0b10;
+            fn shade(&self, v: &[f32; 8]) -> VsOut<2> {
+                VsOut { position: [v[0], v[1], v[2], v[3]], varyings: [v[4], v[5]] }
+            }
         }
-    }
-    struct Show;
-    impl FragmentShader<2> for Show {
-        fn shade(&self, f: &Fragment<2>) -> Option<[f32; 4]> {
-            Some([f.varyings[0], f.varyings[1], f.frag_coord[2], 1.0])
+        struct Show;
+        impl FragmentShader<2> for Show {
+            fn shade(&self, f: &Fragment<2>) -> Option<[f32; 4]> {
+                Some([f.varyings[0], f.varyings[1], f.frag_coord[2], 1.0])
+            }
         }
+        let mut st = RasterState::new(w, h).with_depth(CompareFunc::LessEqual, true);
+        st.cull = CullFace::Back;
+        st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 2.0 });
+        let run = |verts: &[[f32; 8]], ix: &[u32]| {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            let stats = draw(&mut fb, &st, &Pass, &Show, verts, ix, Topology::Triangles, Exec::Parallel).unwrap();
+            (stats, fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+        };
+        let (sa, ca, da) = run(&v, &idx);
+        let (sb, cb, db) = run(&unshared, &seq);
+        assert_eq!(sa, sb, "grid {case}");
+        assert!(sa.non_finite > 0 && sa.rasterized > 4, "grid {case}: {sa:?}");
+        let background = ca.iter().filter(|p| **p == [0, 0, 0, 0]).count();
+        assert!(background < w * h / 2, "grid {case}: {background} background pixels");
+        assert!(ca == cb && da == db, "grid {case}: shared and unshared vertices draw differently");
     }
-    let (w, h) = (96, 80);
-    let mut st = RasterState::new(w, h).with_depth(CompareFunc::LessEqual, true);
-    st.cull = CullFace::Back;
-    st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 2.0 });
-    let run = |verts: &[[f32; 8]], ix: &[u32]| {
-        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-        let stats = draw(&mut fb, &st, &Pass, &Show, verts, ix, Topology::Triangles, Exec::Parallel).unwrap();
-        (stats, fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
-    };
-    let (sa, ca, da) = run(&v, &idx);
-    let (sb, cb, db) = run(&unshared, &seq);
-    assert_eq!(sa, sb);
-    assert!(sa.non_finite > 0 && sa.rasterized > 100, "{sa:?}");
-    assert!(ca == cb && da == db, "shared and unshared vertices draw differently");
 }

@@ -10,7 +10,7 @@
 
 use super::fragment::write_color;
 use super::scan::TileRect;
-use super::setup::{SUB, WinVert};
+use super::setup::{SUB, SUBPIXEL_BITS, WinVert, floor_div_pow2};
 use super::shader::{Fragment, FragmentShader};
 use super::state::RasterState;
 use super::target::TileMut;
@@ -43,8 +43,8 @@ impl<const V: usize> Line<V> {
             return None;
         }
         let x_major = (b.x - a.x).abs() >= (b.y - a.y).abs();
-        let lo = |p: i64, q: i64| p.min(q).div_euclid(SUB) - 1;
-        let hi = |p: i64, q: i64| p.max(q).div_euclid(SUB) + 2;
+        let lo = |p: i64, q: i64| floor_div_pow2(p.min(q), SUBPIXEL_BITS) - 1;
+        let hi = |p: i64, q: i64| floor_div_pow2(p.max(q), SUBPIXEL_BITS) + 2;
         let bbox = [
             lo(a.x, b.x).max(clamp[0]),
             lo(a.y, b.y).max(clamp[1]),
@@ -66,9 +66,9 @@ impl<const V: usize> Line<V> {
         };
         // Centres c = SUB·m + HALF with c in [p, q) (p < q) or (q, p] (p > q).
         let (first, end) = if p < q {
-            ((p - HALF + SUB - 1).div_euclid(SUB), (q - HALF + SUB - 1).div_euclid(SUB))
+            (floor_div_pow2(p - HALF + SUB - 1, SUBPIXEL_BITS), floor_div_pow2(q - HALF + SUB - 1, SUBPIXEL_BITS))
         } else {
-            ((q - HALF).div_euclid(SUB) + 1, (p - HALF).div_euclid(SUB) + 1)
+            (floor_div_pow2(q - HALF, SUBPIXEL_BITS) + 1, floor_div_pow2(p - HALF, SUBPIXEL_BITS) + 1)
         };
         let sign: i128 = if q > p { 1 } else { -1 };
         let den = (q - p) as i128 * sign * SUB as i128;

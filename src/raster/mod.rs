@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use clip::{ClipVert, clip_line, clip_triangle, outcode};
 use line::Line;
 use scan::TileRect;
-use setup::{Tri, WinVert, area2, is_culled, setup_triangle, to_window};
+use setup::{Tri, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
 pub use shader::{Fragment, FragmentShader, NoColor, Quad, VertexShader, VsOut};
 pub use state::{
     CompareFunc, CullFace, FrontFace, PolygonMode, PolygonOffset, RasterState, Rect, StencilFace, StencilOp, Viewport,
@@ -131,28 +131,50 @@ mod pool {
     }
 }
 
-/// A chunk of set-up primitives with its per-tile lists in CSR form.
+/// A chunk of primitives with its per-tile lists in CSR form. A list entry is either a set-up
+/// record (`RECORD` | its index in `prims`) or a triangle of the draw set up in the tile
+/// itself (its number in the index list: see `Binned`).
 struct Batch<const V: usize> {
     prims: Vec<Prim<V>>,
     non_finite: usize,
+    /// Primitives binned (records and triangles set up in the tile).
+    binned: usize,
     /// offsets[t]..offsets[t + 1] index `list` for tile t.
     offsets: Vec<u32>,
     list: Vec<u32>,
 }
 
+/// log2 of the tile size (tile columns and rows by shifts).
+const TILE_BITS: u32 = TILE.trailing_zeros();
+const _: () = assert!(1 << TILE_BITS == TILE);
+
+/// A tile-list entry with this bit set is a record in `Batch::prims`.
+const RECORD: u32 = 1 << 31;
+
+/// Triangles whose pixel box reaches at most this many tiles are binned by their box alone
+/// and set up by each tile that draws them, from the prepared vertices: the same function on
+/// the same vertices gives the same record, which then lives in that core's cache instead of
+/// being written out by assembly (hundreds of bytes with the varyings' planes) and read back
+/// by the tile. Larger triangles, which a record would serve many times, keep one.
+const SETUP_IN_TILE_MAX_TILES: i64 = 4;
+
+/// What assembly hands to binning, in submission order: the list entry and its pixel box.
+type Binned = (u32, [i32; 4]);
+
 impl<const V: usize> Batch<V> {
     fn tiles_of(b: [i64; 4], tx: usize, ty: usize) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
-        let t = TILE as i64;
-        let (bx0, by0) = (b[0].div_euclid(t).max(0), b[1].div_euclid(t).max(0));
-        let (bx1, by1) = ((b[2] - 1).div_euclid(t).min(tx as i64 - 1), (b[3] - 1).div_euclid(t).min(ty as i64 - 1));
+        let tile = |c: i64| floor_div_pow2(c, TILE_BITS);
+        let (bx0, by0) = (tile(b[0]).max(0), tile(b[1]).max(0));
+        let (bx1, by1) = (tile(b[2] - 1).min(tx as i64 - 1), tile(b[3] - 1).min(ty as i64 - 1));
         (bx0..=bx1, by0..=by1)
     }
 
-    fn bin(prims: Vec<Prim<V>>, non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
+    fn bin(prims: Vec<Prim<V>>, entries: &[Binned], non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
         let mut offsets = pool::take::<u32>();
         offsets.resize(tx * ty + 1, 0);
-        for p in &prims {
-            let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
+        let wide = |b: [i32; 4]| b.map(|c| c as i64);
+        for &(_, b) in entries {
+            let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
             for y in ys {
                 for x in xs.clone() {
                     offsets[y as usize * tx + x as usize + 1] += 1;
@@ -166,18 +188,18 @@ impl<const V: usize> Batch<V> {
         fill.extend_from_slice(&offsets);
         let mut list = pool::take::<u32>();
         list.resize(offsets[tx * ty] as usize, 0);
-        for (i, p) in prims.iter().enumerate() {
-            let (xs, ys) = Self::tiles_of(p.bbox(), tx, ty);
+        for &(e, b) in entries {
+            let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
             for y in ys {
                 for x in xs.clone() {
                     let t = y as usize * tx + x as usize;
-                    list[fill[t] as usize] = i as u32;
+                    list[fill[t] as usize] = e;
                     fill[t] += 1;
                 }
             }
         }
         pool::give(fill);
-        Batch { prims, non_finite, offsets, list }
+        Batch { prims, non_finite, binned: entries.len(), offsets, list }
     }
 
     #[inline]
@@ -192,12 +214,27 @@ pub(crate) enum Prim<const V: usize> {
 }
 
 impl<const V: usize> Prim<V> {
-    fn bbox(&self) -> [i64; 4] {
+    fn bbox(&self) -> [i32; 4] {
+        let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
         match self {
-            Prim::Tri(t) => t.bbox.map(|b| b as i64),
-            Prim::Line(l) => l.bbox,
+            Prim::Tri(t) => t.geom.bbox,
+            Prim::Line(l) => l.bbox.map(small),
         }
     }
+}
+
+/// How many tiles a pixel box reaches.
+#[inline(always)]
+fn tiles_reached(b: [i32; 4]) -> i64 {
+    let tile = |c: i64| floor_div_pow2(c, TILE_BITS);
+    let span = |lo: i32, hi: i32| tile(hi as i64 - 1) - tile(lo as i64) + 1;
+    span(b[0], b[2]) * span(b[1], b[3])
+}
+
+/// Appends a primitive record and its list entry.
+fn push_record<const V: usize>(p: Prim<V>, prims: &mut Vec<Prim<V>>, entries: &mut Vec<Binned>) {
+    entries.push((RECORD | prims.len() as u32, p.bbox()));
+    prims.push(p);
 }
 
 fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
@@ -263,13 +300,29 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
     PreVertex { finite: true, code, win: if code == 0 { to_window(&cv, vp) } else { None } }
 }
 
+/// Where assembly puts what it makes: records, and the list entries in submission order.
+struct Assembled<'a, const V: usize> {
+    prims: &'a mut Vec<Prim<V>>,
+    entries: &'a mut Vec<Binned>,
+}
+
+impl<const V: usize> Assembled<'_, V> {
+    fn push(&mut self, p: Prim<V>) {
+        push_record(p, self.prims, self.entries);
+    }
+}
+
+/// The triangle numbered `tri_no` in the draw; `pre` are its prepared vertices when the draw
+/// has them (and then an unclipped filled triangle of few tiles is only binned: its tiles set
+/// it up from the same vertices).
 fn assemble_triangle<const V: usize>(
     tri: [&VsOut<V>; 3],
     pre: Option<[&PreVertex<V>; 3]>,
+    tri_no: u32,
     state: &RasterState,
     clamp: [i64; 4],
     flat_mask: u64,
-    out: &mut Vec<Prim<V>>,
+    out: &mut Assembled<V>,
 ) -> bool {
     let flat = tri[2].varyings;
     if let Some(p) = pre {
@@ -282,7 +335,12 @@ fn assemble_triangle<const V: usize>(
         }
         if p[0].code | p[1].code | p[2].code == 0 && state.polygon_mode == state::PolygonMode::Fill {
             let (Some(a), Some(b), Some(c)) = (&p[0].win, &p[1].win, &p[2].win) else { return true };
-            if let Some(mut t) = setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp) {
+            let Some(cov) = setup::coverage([a, b, c], state.cull, state.front_face, clamp) else { return true };
+            if tri_no < RECORD && tiles_reached(cov.bbox) <= SETUP_IN_TILE_MAX_TILES {
+                out.entries.push((tri_no, cov.bbox));
+            } else if let Some(mut t) =
+                setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp)
+            {
                 t.set_flat(flat_mask, &flat);
                 out.push(Prim::Tri(t));
             }
@@ -333,7 +391,7 @@ fn assemble_triangle<const V: usize>(
                     continue;
                 }
                 if let Some(mut t) = setup_triangle(fan, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp) {
-                    t.front = front;
+                    t.geom.front = front;
                     t.set_flat(flat_mask, &flat);
                     out.push(Prim::Tri(t));
                 }
@@ -350,7 +408,7 @@ fn assemble_triangle<const V: usize>(
                     None,
                     [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4],
                 );
-                let m = t.map_or(0.0, |t| t.z.dx.abs().max(t.z.dy.abs()));
+                let m = t.map_or(0.0, |t| t.geom.z.dx.abs().max(t.geom.z.dy.abs()));
                 let zmax = poly.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
                 m * o.factor as f64 + setup::offset_unit_r(zmax) * o.units as f64
             });
@@ -373,7 +431,7 @@ fn assemble_line<const V: usize>(
     seg: [&VsOut<V>; 2],
     state: &RasterState,
     clamp: [i64; 4],
-    out: &mut Vec<Prim<V>>,
+    out: &mut Assembled<V>,
 ) -> bool {
     if seg.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
         return false;
@@ -459,39 +517,44 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
-    let process = |idx: &[u32]| -> Batch<V> {
+    let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
         let mut prims = pool::take();
-        prims.reserve(idx.len() / per);
+        let mut entries = pool::take();
+        entries.reserve(idx.len() / per);
+        let mut out = Assembled { prims: &mut prims, entries: &mut entries };
         let mut bad = 0;
-        for p in idx.chunks_exact(per) {
+        for (k, p) in idx.chunks_exact(per).enumerate() {
+            // Numbers at or above RECORD are never set up in a tile (see assemble_triangle).
+            let tri_no = u32::try_from(c * (chunk / per) + k).unwrap_or(RECORD);
             let ok = match topology {
                 Topology::Triangles => assemble_triangle(
                     [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
                     pre.as_ref().map(|v| [&v[p[0] as usize], &v[p[1] as usize], &v[p[2] as usize]]),
+                    tri_no,
                     state,
                     clamp,
                     VS::FLAT,
-                    &mut prims,
+                    &mut out,
                 ),
-                Topology::Lines => {
-                    assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut prims)
-                }
+                Topology::Lines => assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut out),
             };
             if !ok {
                 bad += 1;
             }
         }
-        Batch::bin(prims, bad, tx, ty)
+        let batch = Batch::bin(prims, &entries, bad, tx, ty);
+        pool::give(entries);
+        batch
     };
     let batches: Vec<Batch<V>> = if parallel && indices.len() > chunk {
-        indices.par_chunks(chunk).map(process).collect()
+        indices.par_chunks(chunk).enumerate().map(process).collect()
     } else {
-        indices.chunks(chunk).map(process).collect()
+        indices.chunks(chunk).enumerate().map(process).collect()
     };
     let stats = DrawStats {
         primitives: indices.len() / per,
         non_finite: batches.iter().map(|b| b.non_finite).sum(),
-        rasterized: batches.iter().map(|b| b.prims.len()).sum(),
+        rasterized: batches.iter().map(|b| b.binned).sum(),
     };
     let recycle = |batches: Vec<Batch<V>>, outs, pre| {
         for b in batches {
@@ -512,20 +575,47 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // 5. Scan conversion, one tile per task, primitives in submission order.
     let (w, h) = (fb.width, fb.height);
     let flat = VS::FLAT;
+    let corners = |n: u32| {
+        let i = &indices[3 * n as usize..3 * n as usize + 3];
+        [i[0] as usize, i[1] as usize, i[2] as usize]
+    };
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
         for b in &batches {
             let list = b.tile_list(t);
-            for (k, &i) in list.iter().enumerate() {
-                // The primitives of one tile are scattered through the batch: ask for the one
-                // a few steps ahead while this one is scanned (a hint only; no effect on output).
+            for (k, &e) in list.iter().enumerate() {
+                // The primitives of one tile are scattered through the draw: ask for the one a
+                // few steps ahead while this one is scanned (a hint only; no effect on output).
                 if let Some(&next) = list.get(k + 4) {
-                    prefetch(&b.prims[next as usize]);
+                    if next & RECORD != 0 {
+                        prefetch(&b.prims[(next & !RECORD) as usize]);
+                    } else if let Some(pre) = &pre {
+                        for v in corners(next) {
+                            prefetch(&pre[v]);
+                        }
+                    }
                 }
-                match &b.prims[i as usize] {
-                    Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
-                    Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+                if e & RECORD != 0 {
+                    match &b.prims[(e & !RECORD) as usize] {
+                        Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
+                        Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+                    }
+                    continue;
+                }
+                // A triangle binned by its box: set up here, as assembly would have (the
+                // same `setup_triangle` on the same prepared vertices).
+                let (Some(pre), v) = (&pre, corners(e)) else { unreachable!("only prepared triangles are binned") };
+                let (Some(a), Some(bv), Some(c)) = (&pre[v[0]].win, &pre[v[1]].win, &pre[v[2]].win) else {
+                    unreachable!("binned triangles are inside every plane")
+                };
+                let st = state;
+                // (Borrowed, not moved out of the Option: a move copies the record.)
+                let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
+                if let Some((tri, src)) = &set_up {
+                    let mut planes =
+                        scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
+                    scan::raster_triangle_with(&mut tile, &r, tri, &mut planes, state, fs, flat);
                 }
             }
         }

@@ -9,7 +9,7 @@
 
 use super::fragment::write_color;
 use super::lanes::{F4, M4};
-use super::setup::{Plane, Tri};
+use super::setup::{Plane, PlaneSource, Tri, TriGeom};
 use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
@@ -64,28 +64,86 @@ impl TileRect {
 enum Rows {
     Walk(super::setup::SpanWalker),
     Each(super::setup::RowSpans),
+    Mask(super::setup::MaskRows),
 }
 
 /// Rows from which walking pays for its set-up.
 const WALK_MIN_ROWS: i64 = 8;
 
 impl Rows {
-    #[inline]
-    fn new<const V: usize>(tri: &Tri<V>, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
+    #[inline(always)]
+    fn new(tri: &TriGeom, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
         if y1 - y0 >= WALK_MIN_ROWS {
             Rows::Walk(tri.spans_from(y0, x0, x1))
+        } else if let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1) {
+            Rows::Mask(m)
         } else {
             Rows::Each(tri.row_spans(y0, x0, x1))
         }
     }
 
     /// The next row's span (rows y0, y0 + 1, … in turn).
-    #[inline]
-    fn next<const V: usize>(&mut self, tri: &Tri<V>) -> (i64, i64) {
+    #[inline(always)]
+    fn next(&mut self, tri: &TriGeom) -> (i64, i64) {
         match self {
             Rows::Walk(w) => w.next_row(),
             Rows::Each(e) => e.next_row(tri),
+            Rows::Mask(m) => m.next_row(),
         }
+    }
+}
+
+/// A triangle's varying planes as the quad loop asks for them: a record's own (`&[Plane; V]`),
+/// or computed at the first quad that survives the early tests (`LazyPlanes`).
+pub(crate) trait VaryingPlanes<const V: usize> {
+    fn get(&mut self) -> &[Plane; V];
+}
+
+impl<const V: usize> VaryingPlanes<V> for &[Plane; V] {
+    #[inline(always)]
+    fn get(&mut self) -> &[Plane; V] {
+        self
+    }
+}
+
+/// Planes computed when first needed, flat varyings then set from the provoking vertex — the
+/// planes `setup_triangle` and `Tri::set_flat` give, so the same bits; a triangle wholly hidden
+/// by the early depth test (a third of the car's) never computes them.
+pub(crate) struct LazyPlanes<'a, const V: usize> {
+    pub src: PlaneSource<'a, V>,
+    pub flat_mask: u64,
+    pub flat: &'a [f32; V],
+    pub planes: Option<[Plane; V]>,
+}
+
+impl<const V: usize, P: VaryingPlanes<V>> VaryingPlanes<V> for &mut P {
+    #[inline(always)]
+    fn get(&mut self) -> &[Plane; V] {
+        (**self).get()
+    }
+}
+
+impl<const V: usize> VaryingPlanes<V> for LazyPlanes<'_, V> {
+    #[inline(always)]
+    fn get(&mut self) -> &[Plane; V] {
+        if self.planes.is_none() {
+            self.compute();
+        }
+        self.planes.as_ref().expect("just computed")
+    }
+}
+
+impl<const V: usize> LazyPlanes<'_, V> {
+    #[inline(never)]
+    fn compute(&mut self) {
+        let mut p = [Plane::default(); V];
+        self.src.fill(&mut p);
+        for k in 0..V {
+            if self.flat_mask & (1 << k) != 0 {
+                p[k] = Plane { c: self.flat[k] as f64, dx: 0.0, dy: 0.0 };
+            }
+        }
+        self.planes = Some(p);
     }
 }
 
@@ -93,6 +151,22 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,
     tri: &Tri<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) {
+    raster_triangle_with(tile, r, &tri.geom, &tri.var_w, state, fs, flat_mask)
+}
+
+/// `raster_triangle` with the varying planes from `planes` (`tri.var_w` is not read).
+// Out of line: inlined into the tile loop, LLVM no longer vectorised the quads' plane
+// evaluations (twice their instructions).
+#[inline(never)]
+pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &TriGeom,
+    mut planes: impl VaryingPlanes<V>,
     state: &RasterState,
     fs: &FS,
     flat_mask: u64,
@@ -166,7 +240,7 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
             let rows_bits = [bits(spans[0]), bits(spans[1])];
             let mut xq = lo & !1;
             while xq < hi {
-                shade_quad(tile, r, tri, state, fs, flat_mask, xq, yq, rows_bits);
+                shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, xq, yq, rows_bits);
                 xq += 2;
             }
         }
@@ -177,10 +251,10 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
 /// The depth-only inner loop: the same values as `depth_at` and `depth_stencil` (the plane is
 /// evaluated as c + dx·rx + dy·ry in that order), in a form the compiler vectorises.
 #[inline(always)]
-fn depth_rows<const V: usize>(
+fn depth_rows(
     depth: &mut [f32],
     r: &TileRect,
-    tri: &Tri<V>,
+    tri: &TriGeom,
     x0: i64,
     x1: i64,
     y0: i64,
@@ -221,7 +295,8 @@ fn depth_rows<const V: usize>(
 fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,
-    tri: &Tri<V>,
+    tri: &TriGeom,
+    planes: &mut impl VaryingPlanes<V>,
     state: &RasterState,
     fs: &FS,
     flat_mask: u64,
@@ -288,7 +363,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         &z,
         &inv_w,
         tri.front,
-        Interpolant { planes: &tri.var_w, rx, ry, w, flat: flat_mask },
+        Interpolant { planes: planes.get(), rx, ry, w, flat: flat_mask },
     );
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.

@@ -25,6 +25,14 @@ pub fn round_ties_even(x: f64) -> f64 {
     if x.abs() < 2_251_799_813_685_248.0 { (x + M) - M } else { x.round_ties_even() }
 }
 
+/// ⌊x / 2^bits⌋ — `x.div_euclid(1 << bits)` — as one arithmetic shift (LLVM compiles a
+/// signed `div_euclid` by a constant power of two to a division with a remainder fix-up, about
+/// ten instructions).
+#[inline(always)]
+pub const fn floor_div_pow2(x: i64, bits: u32) -> i64 {
+    x >> bits
+}
+
 /// ⌊x⌋ as an integer, for |x| < 2^62, without a libm call.
 #[inline]
 pub fn floor_i64(x: f64) -> i64 {
@@ -100,9 +108,20 @@ impl Plane {
     }
 }
 
-/// A triangle ready for scan conversion.
+/// A triangle ready for scan conversion: its coverage and depth (`TriGeom`) and its varyings'
+/// planes.
 #[derive(Clone, Copy, Debug)]
 pub struct Tri<const V: usize> {
+    pub geom: TriGeom,
+    /// The varyings' planes (of f/w); a flat varying's plane is {c: its value, dx = dy = 0}
+    /// (`set_flat`), its value read from c.
+    pub var_w: [Plane; V],
+}
+
+/// A set-up triangle but for its varyings' planes: what coverage, depth and the early tests
+/// read (the rasterizer computes the planes only once a fragment survives those tests).
+#[derive(Clone, Copy, Debug)]
+pub struct TriGeom {
     /// Edge i runs from vertex i to vertex i+1 of the canonical CCW order;
     /// E_i(p) = a·p_x + b·p_y + c in sub-pixel units, covered iff E_i + bias_i ≥ 0 for all i.
     /// `ec` holds c + bias (the tie rule's 0 or −1 folded in: the record is read for every
@@ -117,9 +136,6 @@ pub struct Tri<const V: usize> {
     pub origin: [f64; 2],
     pub z: Plane,
     pub inv_w: Plane,
-    /// The varyings' planes (of f/w); a flat varying's plane is {c: its value, dx = dy = 0}
-    /// (`set_flat`), its value read from c.
-    pub var_w: [Plane; V],
     pub front: bool,
 }
 
@@ -155,6 +171,50 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
     (2.0f64).powi(e - 23)
 }
 
+/// What a triangle covers, decided from its snapped vertices alone: culled or not, its facing
+/// and its pixel box inside `clamp` ([x0, y0, x1, y1) pixels). None when culled or empty.
+/// `setup_triangle` decides by this same function, so a triangle binned by its box here is the
+/// triangle set up later (the rasterizer bins first and sets up in the tile).
+#[inline(always)]
+pub fn coverage<const V: usize>(
+    v: [&WinVert<V>; 3],
+    cull: CullFace,
+    front_face: FrontFace,
+    clamp: [i64; 4],
+) -> Option<Coverage> {
+    let a2 = area2(v[0], v[1], v[2]);
+    let (culled, front) = is_culled(a2, cull, front_face);
+    if culled {
+        return None;
+    }
+    let xmin = v[0].x.min(v[1].x).min(v[2].x);
+    let xmax = v[0].x.max(v[1].x).max(v[2].x);
+    let ymin = v[0].y.min(v[1].y).min(v[2].y);
+    let ymax = v[0].y.max(v[1].y).max(v[2].y);
+    // Pixel x is a candidate iff its centre SUB·x + HALF lies in [xmin, xmax].
+    let bbox = [
+        floor_div_pow2(xmin - HALF + SUB - 1, SUBPIXEL_BITS).max(clamp[0]),
+        floor_div_pow2(ymin - HALF + SUB - 1, SUBPIXEL_BITS).max(clamp[1]),
+        (floor_div_pow2(xmax - HALF, SUBPIXEL_BITS) + 1).min(clamp[2]),
+        (floor_div_pow2(ymax - HALF, SUBPIXEL_BITS) + 1).min(clamp[3]),
+    ];
+    if bbox[0] >= bbox[2] || bbox[1] >= bbox[3] {
+        return None;
+    }
+    let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+    Some(Coverage { area2: a2, front, bbox: [small(bbox[0]), small(bbox[1]), small(bbox[2]), small(bbox[3])] })
+}
+
+/// `coverage`'s answer for a triangle that is drawn.
+#[derive(Clone, Copy, Debug)]
+pub struct Coverage {
+    /// The doubled signed area in submission order.
+    pub area2: i64,
+    pub front: bool,
+    /// [x0, y0, x1, y1) pixels, inside the clamp rectangle.
+    pub bbox: [i32; 4],
+}
+
 /// Builds a triangle from three window vertices in submission order. Returns None when culled
 /// or empty inside `clamp` ([x0, y0, x1, y1] pixels). Flat varyings are set afterwards
 /// (`Tri::set_flat`) from the provoking vertex.
@@ -166,11 +226,53 @@ pub fn setup_triangle<const V: usize>(
     offset: Option<PolygonOffset>,
     clamp: [i64; 4],
 ) -> Option<Tri<V>> {
-    let a2 = area2(v[0], v[1], v[2]);
-    let (culled, front) = is_culled(a2, cull, front_face);
-    if culled {
-        return None;
+    let (geom, planes) = setup_geometry(v, cull, front_face, offset, clamp)?;
+    let mut var_w = [Plane::default(); V];
+    planes.fill(&mut var_w);
+    Some(Tri { geom, var_w })
+}
+
+/// The varyings' planes of a triangle, still to be computed: its vertices in canonical order
+/// and the factors every plane shares (`setup_geometry`).
+#[derive(Clone, Copy)]
+pub struct PlaneSource<'a, const V: usize> {
+    v: [&'a WinVert<V>; 3],
+    d: [f64; 4],
+    inv_d: f64,
+}
+
+impl<const V: usize> PlaneSource<'_, V> {
+    /// The plane of each varying's f/w (the planes `setup_triangle` returns).
+    // Out of line: inlined into the tile loop, LLVM left it scalar (twice the instructions).
+    #[inline(never)]
+    pub fn fill(&self, out: &mut [Plane; V]) {
+        let v = &self.v;
+        for k in 0..V {
+            out[k] = plane_of(v[0].var_w[k], v[1].var_w[k], v[2].var_w[k], self.d, self.inv_d);
+        }
     }
+}
+
+/// The plane through (0, 0, f0), (x1, y1, f1), (x2, y2, f2), d = [x1, y1, x2, y2], inv_d = 1 /
+/// the doubled area in pixels².
+#[inline(always)]
+fn plane_of(f0: f64, f1: f64, f2: f64, d: [f64; 4], inv_d: f64) -> Plane {
+    let [x1, y1, x2, y2] = d;
+    let (d1, d2) = (f1 - f0, f2 - f0);
+    Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d }
+}
+
+/// `setup_triangle` without the varyings' planes, and what computes them: the rasterizer computes them only for a triangle some fragment of which survives the
+/// early tests (the same planes, later).
+#[inline(always)]
+pub fn setup_geometry<const V: usize>(
+    v: [&WinVert<V>; 3],
+    cull: CullFace,
+    front_face: FrontFace,
+    offset: Option<PolygonOffset>,
+    clamp: [i64; 4],
+) -> Option<(TriGeom, PlaneSource<'_, V>)> {
+    let Coverage { area2: a2, front, bbox } = coverage(v, cull, front_face, clamp)?;
     // Counter-clockwise order, then rotated so the lowest (y, then x) vertex comes first: the
     // same triangle gives the same setup whatever its winding or first vertex. (References
     // are reordered, not the vertices: with their varyings they are large.)
@@ -195,30 +297,13 @@ pub fn setup_triangle<const V: usize>(
         ec[i] -= !inclusive as i64;
     }
 
-    let xmin = v.iter().map(|p| p.x).min().unwrap_or(0);
-    let xmax = v.iter().map(|p| p.x).max().unwrap_or(0);
-    let ymin = v.iter().map(|p| p.y).min().unwrap_or(0);
-    let ymax = v.iter().map(|p| p.y).max().unwrap_or(0);
-    // Pixel x is a candidate iff its centre SUB·x + HALF lies in [xmin, xmax].
-    let bbox = [
-        (xmin - HALF + SUB - 1).div_euclid(SUB).max(clamp[0]),
-        ((ymin - HALF + SUB - 1).div_euclid(SUB)).max(clamp[1]),
-        ((xmax - HALF).div_euclid(SUB) + 1).min(clamp[2]),
-        ((ymax - HALF).div_euclid(SUB) + 1).min(clamp[3]),
-    ];
-    if bbox[0] >= bbox[2] || bbox[1] >= bbox[3] {
-        return None;
-    }
-
     let s = SUB as f64;
     let (x0, y0) = (v[0].x as f64 / s, v[0].y as f64 / s);
     let (x1, y1) = ((v[1].x - v[0].x) as f64 / s, (v[1].y - v[0].y) as f64 / s);
     let (x2, y2) = ((v[2].x - v[0].x) as f64 / s, (v[2].y - v[0].y) as f64 / s);
     let inv_d = (s * s) / area as f64;
-    let plane = |f0: f64, f1: f64, f2: f64| {
-        let (d1, d2) = (f1 - f0, f2 - f0);
-        Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d }
-    };
+    let d = [x1, y1, x2, y2];
+    let plane = |f0: f64, f1: f64, f2: f64| plane_of(f0, f1, f2, d, inv_d);
     let mut z = plane(v[0].z, v[1].z, v[2].z);
     if let Some(o) = offset {
         let m = z.dx.abs().max(z.dy.abs());
@@ -226,13 +311,7 @@ pub fn setup_triangle<const V: usize>(
         z.c += m * o.factor as f64 + offset_unit_r(zmax) * o.units as f64;
     }
     let inv_w = plane(v[0].inv_w, v[1].inv_w, v[2].inv_w);
-    let mut var_w = [Plane::default(); V];
-    for k in 0..V {
-        var_w[k] = plane(v[0].var_w[k], v[1].var_w[k], v[2].var_w[k]);
-    }
-    let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
-    let bbox = [small(bbox[0]), small(bbox[1]), small(bbox[2]), small(bbox[3])];
-    Some(Tri { ea, eb, ec, bbox, origin: [x0, y0], z, inv_w, var_w, front })
+    Some((TriGeom { ea, eb, ec, bbox, origin: [x0, y0], z, inv_w, front }, PlaneSource { v, d, inv_d }))
 }
 
 impl<const V: usize> Tri<V> {
@@ -245,7 +324,9 @@ impl<const V: usize> Tri<V> {
             }
         }
     }
+}
 
+impl TriGeom {
     /// The covered pixels [lo, hi) of row y, from the edge functions alone (exact integers),
     /// intersected with [xlo, xhi); an empty span may come back as any (l, h) with l ≥ h.
     /// The one-row form: the rasterizer takes a triangle's rows in turn (`row_spans`,
@@ -449,7 +530,7 @@ pub struct RowSpans {
 impl RowSpans {
     /// The next row's span [lo, hi) (empty when lo ≥ hi).
     #[inline]
-    pub fn next_row<const V: usize>(&mut self, tri: &Tri<V>) -> (i64, i64) {
+    pub fn next_row(&mut self, tri: &TriGeom) -> (i64, i64) {
         let (xlo, xhi) = (self.xlo, self.xhi);
         let y = self.y;
         self.y += 1;
@@ -474,6 +555,111 @@ impl RowSpans {
             outside |= (step == 0) & (k < 0);
         }
         (lo, if outside { lo } else { hi })
+    }
+}
+
+/// Widest window (in columns) that `Tri::mask_rows` takes.
+pub const MASK_COLUMNS: i64 = 8;
+
+/// The spans of consecutive rows of a small triangle, each from its coverage mask: the three
+/// edge functions at the window's (up to eight) pixel centres, exact in i32 lanes, stepped a row
+/// at a time by exact additions (`Tri::mask_rows`).
+pub struct MaskRows {
+    /// E_i + bias at the centres of columns xlo, xlo + 1, … of the current row.
+    e: [[i32; MASK_COLUMNS as usize]; 3],
+    /// What one row up adds to each edge.
+    dk: [i32; 3],
+    /// Bits 0 … xhi − xlo − 1: the window's columns.
+    window: u32,
+    xlo: i64,
+}
+
+impl TriGeom {
+    /// `span` for the rows y0 … y0 + rows − 1 in turn (`MaskRows::next_row`), for a window of at
+    /// most `MASK_COLUMNS` columns: each row's covered centres as a bit mask, from the edge
+    /// functions themselves (E ≥ 0 at every centre, as `covers`), so nothing is estimated; the
+    /// mask of a row of a convex triangle is one run, and its ends are the span. The values
+    /// are exact in i32 where every one of them over the window and rows (and the step past
+    /// the last row) is below 2^31 in magnitude, which is checked: None otherwise (a large or
+    /// far-reaching triangle), and for wider windows.
+    #[inline]
+    pub fn mask_rows(&self, y0: i64, rows: i64, xlo: i64, xhi: i64) -> Option<MaskRows> {
+        let n = xhi - xlo;
+        if n <= 0 || n > MASK_COLUMNS || rows < 0 {
+            return None;
+        }
+        let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
+        let mut e = [[0i32; MASK_COLUMNS as usize]; 3];
+        let mut dk = [0i32; 3];
+        for i in 0..3 {
+            let (a, b) = (self.ea[i], self.eb[i]);
+            // Edges this long never pass the bound below; the test keeps the products in range.
+            if (a.unsigned_abs() | b.unsigned_abs()) >= 1 << 22 {
+                return None;
+            }
+            let k = a * px + b * py + self.ec[i];
+            let (sx, sy) = (a * SUB, b * SUB);
+            // (Each term is below 2^31 · 2^22 here, so the sum cannot wrap.)
+            let most = k.unsigned_abs().min(1 << 40)
+                + sx.unsigned_abs() * (MASK_COLUMNS - 1) as u64
+                + sy.unsigned_abs() * rows.min(1 << 20) as u64;
+            if most > i32::MAX as u64 {
+                return None;
+            }
+            // Exact in i32 now (bounded above): four columns by additions, four more by one
+            // step of four.
+            let (k, sx) = (k as i32, sx as i32);
+            let lo = [k, k + sx, k + 2 * sx, k + 3 * sx];
+            let sx4 = 4 * sx;
+            e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
+            dk[i] = sy as i32;
+        }
+        Some(MaskRows { e, dk, window: (1u32 << n) - 1, xlo })
+    }
+}
+
+impl MaskRows {
+    /// Bit c: column c's centre is covered — all three edge values ≥ 0, that is, their OR has
+    /// no sign bit. (SSE2 on x86-64; the portable form elsewhere, and on x86-64 too under
+    /// `--cfg prtref_portable_lanes`, which CI tests.)
+    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+    #[inline(always)]
+    fn covered(e: &[[i32; MASK_COLUMNS as usize]; 3]) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the loads read 4 of the 8 lanes of each array.
+        unsafe {
+            let half = |h: usize| {
+                let l = |i: usize| _mm_loadu_si128(e[i].as_ptr().add(4 * h) as *const __m128i);
+                let any_negative = _mm_or_si128(_mm_or_si128(l(0), l(1)), l(2));
+                _mm_movemask_ps(_mm_castsi128_ps(any_negative)) as u32
+            };
+            !(half(0) | half(1) << 4) & 0xff
+        }
+    }
+
+    #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
+    #[inline(always)]
+    fn covered(e: &[[i32; MASK_COLUMNS as usize]; 3]) -> u32 {
+        let mut bits = 0u32;
+        for c in 0..MASK_COLUMNS as usize {
+            let v = e[0][c] | e[1][c] | e[2][c];
+            bits |= ((v >= 0) as u32) << c;
+        }
+        bits
+    }
+
+    /// The next row's span [lo, hi) (empty when lo ≥ hi).
+    #[inline(always)]
+    pub fn next_row(&mut self) -> (i64, i64) {
+        let bits = Self::covered(&self.e);
+        for i in 0..3 {
+            for c in 0..MASK_COLUMNS as usize {
+                self.e[i][c] += self.dk[i];
+            }
+        }
+        let bits = bits & self.window;
+        // An empty row gives (xlo + 32, xlo): empty, without a branch.
+        (self.xlo + bits.trailing_zeros() as i64, self.xlo + 32 - bits.leading_zeros() as i64)
     }
 }
 
@@ -580,11 +766,27 @@ mod tests {
     }
 
     /// `span(y, xlo, xhi)` is exactly the covered pixel centres of row y within [xlo, xhi).
-    fn assert_span_is_coverage(t: &Tri<0>, y: i64, xlo: i64, xhi: i64, case: usize) {
+    fn assert_span_is_coverage(t: &TriGeom, y: i64, xlo: i64, xhi: i64, case: usize) {
         let (lo, hi) = t.span(y, xlo, xhi);
         for x in xlo - 2..xhi + 2 {
             let want = x >= xlo && x < xhi && t.covers(x, y);
             assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
+        }
+    }
+
+    #[test]
+    fn shifts_are_euclidean_divisions() {
+        let mut rng = crate::test_rng::XorShift::new(0x6a09_e667_f3bc_c909u64);
+        for case in 0..100_000 {
+            let x = match case % 4 {
+                0 => rng.below(1 << 20) - (1 << 19),
+                1 => rng.below(1 << 50) - (1 << 49),
+                2 => [i64::MIN, i64::MIN + 1, -257, -256, -255, -1, 0, 1, 255, 256, i64::MAX][case / 4 % 11],
+                _ => (rng.below(1 << 62) - (1 << 61)) * 2 - (case % 8) as i64,
+            };
+            for bits in [SUBPIXEL_BITS, 6, 1] {
+                assert_eq!(floor_div_pow2(x, bits), x.div_euclid(1 << bits), "{x} >> {bits}");
+            }
         }
     }
 
@@ -609,7 +811,7 @@ mod tests {
             };
             for y in -2..42 {
                 let (xlo, xhi) = (rnd(30) - 5, rnd(30) + 15);
-                assert_span_is_coverage(&t, y, xlo, xhi, case);
+                assert_span_is_coverage(&t.geom, y, xlo, xhi, case);
                 rows += 1;
             }
         }
@@ -647,7 +849,7 @@ mod tests {
             };
             for y in oy - 2..oy + 42 {
                 let (xlo, xhi) = (ox + rnd(30) - 5, ox + rnd(30) + 15);
-                assert_span_is_coverage(&t, y, xlo, xhi, case);
+                assert_span_is_coverage(&t.geom, y, xlo, xhi, case);
                 rows += 1;
             }
         }
@@ -663,7 +865,7 @@ mod tests {
         size: i64,
         snapped: bool,
         clamp: [i64; 4],
-    ) -> Option<Tri<0>> {
+    ) -> Option<TriGeom> {
         let vert = |x: i64, y: i64| WinVert::<0> { x, y, z: 0.5, inv_w: 1.0, var_w: [] };
         let mut c = || if snapped { (rnd(size) / SUB) * SUB + HALF } else { rnd(size) };
         let mut v = [vert(c(), c()), vert(c(), c()), vert(c(), c())];
@@ -671,7 +873,7 @@ mod tests {
             let (a, b) = (v[0], v[1]);
             v[2] = vert((a.x + b.x) / 2 + rnd(5) - 2, (a.y + b.y) / 2 + rnd(5) - 2);
         }
-        setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp)
+        setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp).map(|t| t.geom)
     }
 
     /// The walker against `span`, row by row, over random windows and runs of rows, on
@@ -727,6 +929,42 @@ mod tests {
             }
         }
         assert!(rows > 400_000 && spanned > 30_000, "{rows} rows, {spanned} non-empty");
+    }
+
+    /// `MaskRows` against `span`, row by row, for windows of one to eight columns, on
+    /// triangles from a few pixels to far-reaching ones; near the i32 bound (edges about 2048
+    /// pixels long) some are taken and some refused, and every one taken must agree.
+    #[test]
+    fn mask_rows_are_the_spans() {
+        let mut rng = crate::test_rng::XorShift::new(0x3c6e_f372_fe94_f82bu64);
+        let mut rnd = move |n: i64| rng.below(n);
+        let (mut taken, mut refused, mut spanned) = (0, 0, 0);
+        for case in 0..60_000 {
+            let size = [3, 8, 40, 200, 2048, 1 << 16][case % 6] * SUB;
+            let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
+            let Some(t) = random_triangle(&mut rnd, case, size, case % 3 == 0, clamp) else {
+                continue;
+            };
+            // Windows in and around the triangle's box.
+            let b = t.bbox.map(|c| c as i64);
+            let (w, h) = ((b[2] - b[0]).min(300), (b[3] - b[1]).min(300));
+            let (xlo, y0) = (b[0] + rnd(w + 4) - 3, b[1] + rnd(h + 4) - 3);
+            let xhi = xlo + 1 + rnd(MASK_COLUMNS);
+            let rows = 1 + rnd(7);
+            let Some(mut m) = t.mask_rows(y0, rows, xlo, xhi) else {
+                refused += 1;
+                continue;
+            };
+            taken += 1;
+            for y in y0..y0 + rows {
+                let (got, want) = (m.next_row(), t.span(y, xlo, xhi));
+                let empty = |s: (i64, i64)| s.0 >= s.1;
+                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: {got:?}, span {want:?}");
+                spanned += !empty(want) as usize;
+            }
+            assert!(t.mask_rows(y0, rows, xlo, xlo + MASK_COLUMNS + 1).is_none(), "too wide a window");
+        }
+        assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
     }
 
     /// The walk's arithmetic on its own: q after j steps is ⌊(m + j·dm)/d⌋ exactly, including

@@ -190,9 +190,15 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
         }
         // Each varying is interpolated where it is first needed: the shadow coordinate only
         // when shadow-mapped, vEye and vNormal only where some lane's specular is used.
-        let lookup = self.shadow_map.as_ref().map(|(t, s)| {
-            t.shadow_proj4(s, [quad.varying(2), quad.varying(3), quad.varying(4), quad.varying(5)], alive)
-        });
+        // A match, not `Option::map` with a closure: LLVM did not inline the closure (and then
+        // the shadow coordinates' planes were evaluated without vector instructions).
+        #[allow(clippy::manual_map)]
+        let lookup = match &self.shadow_map {
+            Some((t, s)) => {
+                Some(t.shadow_proj4(s, [quad.varying(2), quad.varying(3), quad.varying(4), quad.varying(5)], alive))
+            }
+            None => None,
+        };
         let c = self.fig9_quad(lookup, quad);
         [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
     }
@@ -230,11 +236,14 @@ impl HybridFs<'_> {
         }
         let ls = self.light_specular;
         let dim = 0.6 + shadow;
-        let zero = F4::splat(0.0);
-        // (`array::map` is avoided here: it is not inlined.)
-        let channel =
-            |k: usize| (dim * (lit.select(p * ms[k], zero) * ls[k] + F4::new(quad.varying(12 + k)))).to_array();
-        let c = [channel(0), channel(1), channel(2)];
+        // (A function, not a closure or `array::map`: LLVM does not always inline those, and
+        // then the lanes go through memory.)
+        #[inline(always)]
+        fn channel(dim: F4, lit: M4, p: F4, ms: f32, ls: f32, vertex_color: [f32; 4]) -> [f32; 4] {
+            (dim * (lit.select(p * ms, F4::splat(0.0)) * ls + F4::new(vertex_color))).to_array()
+        }
+        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], quad.varying(12 + k));
+        let c = [ch(0), ch(1), ch(2)];
         let lane = |q: usize| [c[0][q], c[1][q], c[2][q], 1.0];
         [lane(0), lane(1), lane(2), lane(3)]
     }
