@@ -558,38 +558,38 @@ impl RowSpans {
     }
 }
 
-/// Widest window (in columns) that `Tri::mask_rows` takes.
+/// Widest window (in columns) and most rows that `TriGeom::mask_rows` takes.
 pub const MASK_COLUMNS: i64 = 8;
+pub const MASK_ROWS: i64 = 8;
 
-/// The spans of consecutive rows of a small triangle, each from its coverage mask: the three
-/// edge functions at the window's (up to eight) pixel centres, exact in i32 lanes, stepped a row
-/// at a time by exact additions (`Tri::mask_rows`).
+/// The spans of consecutive rows of a small triangle, from their coverage masks: one byte a
+/// row, found all at once by `TriGeom::mask_rows`.
 pub struct MaskRows {
-    /// E_i + bias at the centres of columns xlo, xlo + 1, … of the current row.
-    e: [[i32; MASK_COLUMNS as usize]; 3],
-    /// What one row up adds to each edge.
-    dk: [i32; 3],
-    /// Bits 0 … xhi − xlo − 1: the window's columns.
-    window: u32,
+    /// Byte r: the covered columns xlo … xlo + 7 of row r (the next row in the low byte).
+    bits: u64,
     xlo: i64,
 }
 
+type EdgeLanes = [[i32; MASK_COLUMNS as usize]; 3];
+
 impl TriGeom {
     /// `span` for the rows y0 … y0 + rows − 1 in turn (`MaskRows::next_row`), for a window of at
-    /// most `MASK_COLUMNS` columns: each row's covered centres as a bit mask, from the edge
-    /// functions themselves (E ≥ 0 at every centre, as `covers`), so nothing is estimated; the
-    /// mask of a row of a convex triangle is one run, and its ends are the span. The values
-    /// are exact in i32 where every one of them over the window and rows (and the step past
-    /// the last row) is below 2^31 in magnitude, which is checked: None otherwise (a large or
-    /// far-reaching triangle), and for wider windows.
+    /// most `MASK_COLUMNS` columns and `MASK_ROWS` rows: each row's covered centres as a bit
+    /// mask, from the edge functions themselves (E ≥ 0 at every centre, as `covers`), so
+    /// nothing is estimated; the mask of a row of a convex triangle is one run, and its ends
+    /// are the span. The edge values are exact in i32 lanes, stepped a row at a time by exact
+    /// additions, where every one of them over the window and rows is below 2^31 in magnitude,
+    /// which is checked: None otherwise (a large or far-reaching triangle), and for larger
+    /// windows. (All rows are found here, in registers: carried from row to row through
+    /// memory, the lanes' reloads stalled on their stores.)
     #[inline]
     pub fn mask_rows(&self, y0: i64, rows: i64, xlo: i64, xhi: i64) -> Option<MaskRows> {
         let n = xhi - xlo;
-        if n <= 0 || n > MASK_COLUMNS || rows < 0 {
+        if n <= 0 || n > MASK_COLUMNS || !(0..=MASK_ROWS).contains(&rows) {
             return None;
         }
         let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
-        let mut e = [[0i32; MASK_COLUMNS as usize]; 3];
+        let mut e: EdgeLanes = [[0i32; MASK_COLUMNS as usize]; 3];
         let mut dk = [0i32; 3];
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
@@ -599,10 +599,10 @@ impl TriGeom {
             }
             let k = a * px + b * py + self.ec[i];
             let (sx, sy) = (a * SUB, b * SUB);
-            // (Each term is below 2^31 · 2^22 here, so the sum cannot wrap.)
+            // (Each term is below 2^40 here, so the sum cannot wrap.)
             let most = k.unsigned_abs().min(1 << 40)
                 + sx.unsigned_abs() * (MASK_COLUMNS - 1) as u64
-                + sy.unsigned_abs() * rows.min(1 << 20) as u64;
+                + sy.unsigned_abs() * rows as u64;
             if most > i32::MAX as u64 {
                 return None;
             }
@@ -614,52 +614,57 @@ impl TriGeom {
             e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
             dk[i] = sy as i32;
         }
-        Some(MaskRows { e, dk, window: (1u32 << n) - 1, xlo })
+        let window = (1u64 << n) - 1;
+        let mut bits = 0u64;
+        for r in 0..rows {
+            bits |= (covered(&e) as u64 & window) << (8 * r);
+            for i in 0..3 {
+                for c in 0..MASK_COLUMNS as usize {
+                    e[i][c] += dk[i];
+                }
+            }
+        }
+        Some(MaskRows { bits, xlo })
     }
 }
 
+/// Bit c: column c's centre is covered — all three edge values ≥ 0, that is, their OR has no
+/// sign bit. (SSE2 on x86-64; the portable form elsewhere, and on x86-64 too under
+/// `--cfg prtref_portable_lanes`, which CI tests.)
+#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[inline(always)]
+fn covered(e: &EdgeLanes) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is part of x86-64; the loads read 4 of the 8 lanes of each array.
+    unsafe {
+        let half = |h: usize| {
+            let l = |i: usize| _mm_loadu_si128(e[i].as_ptr().add(4 * h) as *const __m128i);
+            let any_negative = _mm_or_si128(_mm_or_si128(l(0), l(1)), l(2));
+            _mm_movemask_ps(_mm_castsi128_ps(any_negative)) as u32
+        };
+        !(half(0) | half(1) << 4) & 0xff
+    }
+}
+
+#[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
+#[inline(always)]
+fn covered(e: &EdgeLanes) -> u32 {
+    let mut bits = 0u32;
+    for c in 0..MASK_COLUMNS as usize {
+        let v = e[0][c] | e[1][c] | e[2][c];
+        bits |= ((v >= 0) as u32) << c;
+    }
+    bits
+}
+
 impl MaskRows {
-    /// Bit c: column c's centre is covered — all three edge values ≥ 0, that is, their OR has
-    /// no sign bit. (SSE2 on x86-64; the portable form elsewhere, and on x86-64 too under
-    /// `--cfg prtref_portable_lanes`, which CI tests.)
-    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
-    #[inline(always)]
-    fn covered(e: &[[i32; MASK_COLUMNS as usize]; 3]) -> u32 {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is part of x86-64; the loads read 4 of the 8 lanes of each array.
-        unsafe {
-            let half = |h: usize| {
-                let l = |i: usize| _mm_loadu_si128(e[i].as_ptr().add(4 * h) as *const __m128i);
-                let any_negative = _mm_or_si128(_mm_or_si128(l(0), l(1)), l(2));
-                _mm_movemask_ps(_mm_castsi128_ps(any_negative)) as u32
-            };
-            !(half(0) | half(1) << 4) & 0xff
-        }
-    }
-
-    #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
-    #[inline(always)]
-    fn covered(e: &[[i32; MASK_COLUMNS as usize]; 3]) -> u32 {
-        let mut bits = 0u32;
-        for c in 0..MASK_COLUMNS as usize {
-            let v = e[0][c] | e[1][c] | e[2][c];
-            bits |= ((v >= 0) as u32) << c;
-        }
-        bits
-    }
-
     /// The next row's span [lo, hi) (empty when lo ≥ hi).
     #[inline(always)]
     pub fn next_row(&mut self) -> (i64, i64) {
-        let bits = Self::covered(&self.e);
-        for i in 0..3 {
-            for c in 0..MASK_COLUMNS as usize {
-                self.e[i][c] += self.dk[i];
-            }
-        }
-        let bits = bits & self.window;
+        let row = (self.bits & 0xff) as u32;
+        self.bits >>= 8;
         // An empty row gives (xlo + 32, xlo): empty, without a branch.
-        (self.xlo + bits.trailing_zeros() as i64, self.xlo + 32 - bits.leading_zeros() as i64)
+        (self.xlo + row.trailing_zeros() as i64, self.xlo + 32 - row.leading_zeros() as i64)
     }
 }
 
@@ -950,7 +955,7 @@ mod tests {
             let (w, h) = ((b[2] - b[0]).min(300), (b[3] - b[1]).min(300));
             let (xlo, y0) = (b[0] + rnd(w + 4) - 3, b[1] + rnd(h + 4) - 3);
             let xhi = xlo + 1 + rnd(MASK_COLUMNS);
-            let rows = 1 + rnd(7);
+            let rows = 1 + rnd(MASK_ROWS);
             let Some(mut m) = t.mask_rows(y0, rows, xlo, xhi) else {
                 refused += 1;
                 continue;
