@@ -242,9 +242,11 @@ pub struct PlaneSource<'a, const V: usize> {
 }
 
 impl<const V: usize> PlaneSource<'_, V> {
-    /// The plane of each varying's f/w (the planes `setup_triangle` returns).
-    // Out of line: inlined into the tile loop, LLVM left it scalar (twice the instructions).
-    #[inline(never)]
+    /// The plane of each varying's f/w (the planes `setup_triangle` returns). (Inlined where
+    /// it is called: `setup_triangle` builds its record in place with it; the tile's lazy
+    /// planes call it from a function of their own, `LazyPlanes::compute`, where LLVM
+    /// vectorises it — inlined into the tile loop, it was left scalar.)
+    #[inline(always)]
     pub fn fill(&self, out: &mut [Plane; V]) {
         let v = &self.v;
         for k in 0..V {
