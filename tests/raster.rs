@@ -585,8 +585,17 @@ fn derivatives_from_quads() {
 fn depth_only_fast_path_matches_shaded_path() {
     let (w, h) = (150, 90);
     let mut rng = TestRng(99);
-    let v: Vec<[f32; 4]> = (0..900).map(|_| [rng.f() * 150.0, rng.f() * 90.0, rng.f() * 1.2 - 0.1, rng.f()]).collect();
-    let idx: Vec<u32> = (0..900).collect();
+    // 300 large triangles, then 3000 of at most 7 pixels (the depth-only path's eight-column
+    // blocks), many across tile borders (x = 64, 128; y = 64).
+    let mut v: Vec<[f32; 4]> =
+        (0..900).map(|_| [rng.f() * 150.0, rng.f() * 90.0, rng.f() * 1.2 - 0.1, rng.f()]).collect();
+    for _ in 0..3000 {
+        let (cx, cy) = (rng.f() * 150.0, rng.f() * 90.0);
+        for _ in 0..3 {
+            v.push([cx + rng.f() * 7.0, cy + rng.f() * 7.0, rng.f() * 1.2 - 0.1, rng.f()]);
+        }
+    }
+    let idx: Vec<u32> = (0..v.len() as u32).collect();
     for func in [CompareFunc::Less, CompareFunc::GreaterEqual, CompareFunc::NotEqual] {
         let st = RasterState::new(w, h).with_depth(func, true);
         let mut a = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();

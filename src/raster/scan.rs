@@ -9,7 +9,7 @@
 
 use super::fragment::write_color;
 use super::lanes::{F4, M4};
-use super::setup::{Plane, PlaneSource, Tri, TriGeom};
+use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom};
 use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
@@ -181,6 +181,16 @@ pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
         let depth_only = tile.depth.is_some() && state.depth_test && !(state.stencil_test && tile.stencil.is_some());
         if depth_only {
             let depth = tile.depth.as_deref_mut().expect("checked above");
+            // A small triangle whose eight columns from x0 lie in the tile: its rows' masks
+            // and a depth row of eight in lanes.
+            if state.depth_write
+                && y1 - y0 <= MASK_ROWS
+                && x0 - r.x0 + MASK_COLUMNS <= TILE as i64
+                && let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1)
+            {
+                depth_block(depth, r, tri, m, x0, y0, y1, state.depth_func);
+                return;
+            }
             macro_rules! rows {
                 ($test:expr) => {
                     depth_rows(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test)
@@ -287,6 +297,47 @@ fn depth_rows(
             let rx = rx0 + (k as i32) as f64;
             let zf = clamp_depth(z.c + z.dx * rx + dyry);
             *d = if test(zf, *d) { zf } else { *d };
+        }
+    }
+}
+
+/// `depth_rows` for a triangle of at most `MASK_ROWS` rows whose window of `MASK_COLUMNS`
+/// columns from x0 lies in the tile: per row, the depth of all eight columns (the same
+/// c + dx·rx + dy·ry, rx exact, as `depth_at`), the test in `F4` lanes (`CompareFunc::test4`)
+/// and the row mask select what is written; a column outside the triangle gets its own depth
+/// back (a no-op: this thread owns the tile).
+#[inline(always)]
+fn depth_block(
+    depth: &mut [f32],
+    r: &TileRect,
+    tri: &TriGeom,
+    mut m: super::setup::MaskRows,
+    x0: i64,
+    y0: i64,
+    y1: i64,
+    func: super::state::CompareFunc,
+) {
+    const N: usize = MASK_COLUMNS as usize;
+    let (ox, oy) = (tri.origin[0], tri.origin[1]);
+    let z = &tri.z;
+    // x + 0.5 − ox and adding a whole j to it are exact (see `depth_rows`).
+    let rx0 = x0 as f64 + 0.5 - ox;
+    let rx: [f64; N] = std::array::from_fn(|j| rx0 + j as f64);
+    for y in y0..y1 {
+        let bits = m.next_bits();
+        let dyry = z.dy * (y as f64 + 0.5 - oy);
+        let mut zf = [0f32; N];
+        for j in 0..N {
+            zf[j] = clamp_depth(z.c + z.dx * rx[j] + dyry);
+        }
+        let start = r.local(x0, y);
+        let row = &mut depth[start..start + N];
+        for h in 0..N / 4 {
+            let q = &mut row[4 * h..4 * h + 4];
+            let d = F4::new([q[0], q[1], q[2], q[3]]);
+            let zq = F4::new([zf[4 * h], zf[4 * h + 1], zf[4 * h + 2], zf[4 * h + 3]]);
+            let pass = func.test4(zq, d) & (bits >> (4 * h)) & 0xf;
+            q.copy_from_slice(&M4::from_bits(pass).select(zq, d).to_array());
         }
     }
 }

@@ -660,11 +660,18 @@ fn covered(e: &EdgeLanes) -> u32 {
 }
 
 impl MaskRows {
+    /// The next row's covered columns: bit c is column xlo + c.
+    #[inline(always)]
+    pub fn next_bits(&mut self) -> u32 {
+        let row = (self.bits & 0xff) as u32;
+        self.bits >>= 8;
+        row
+    }
+
     /// The next row's span [lo, hi) (empty when lo ≥ hi).
     #[inline(always)]
     pub fn next_row(&mut self) -> (i64, i64) {
-        let row = (self.bits & 0xff) as u32;
-        self.bits >>= 8;
+        let row = self.next_bits();
         // An empty row gives (xlo + 32, xlo): empty, without a branch.
         (self.xlo + row.trailing_zeros() as i64, self.xlo + 32 - row.leading_zeros() as i64)
     }
