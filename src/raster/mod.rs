@@ -482,9 +482,31 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // referenced vertex is shaded where it is used instead of shading the whole buffer (the
     // shader is a pure function, so the outputs are the same).
     let sparse = indices.len() < vertices.len();
+    // Shared vertices (a mesh uses each about six times) are also divided and snapped once,
+    // in the same pass as their shading (`PreVertex`).
+    let prepared = !sparse && topology == Topology::Triangles && indices.len() >= 2 * vertices.len();
+    let vp = &state.viewport;
     let mut outs: Vec<VsOut<V>> = pool::take();
+    let mut pre: Option<Vec<PreVertex<V>>> = prepared.then(pool::take);
     if sparse {
         outs.extend(indices.iter().map(|&i| vs.shade(&vertices[i as usize])));
+    } else if let Some(pre) = pre.as_mut() {
+        let shade_and_prepare = |v: &VS::Vertex| {
+            let o = vs.shade(v);
+            let p = prepare(&o, vp);
+            (o, p)
+        };
+        if parallel && vertices.len() >= 4096 {
+            vertices.par_iter().map(shade_and_prepare).unzip_into_vecs(&mut outs, pre);
+        } else {
+            outs.reserve(vertices.len());
+            pre.reserve(vertices.len());
+            for v in vertices {
+                let (o, p) = shade_and_prepare(v);
+                outs.push(o);
+                pre.push(p);
+            }
+        }
     } else if parallel && vertices.len() >= 4096 {
         vertices.par_iter().map(|v| vs.shade(v)).collect_into_vec(&mut outs);
     } else {
@@ -503,17 +525,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // list stays in submission order); a tile later walks the chunks in order. Keeping a
     // tile's primitives inside one chunk-sized array keeps the scan's reads in cache.
     let clamp = clamp_rect(fb, state);
-    // Shared vertices (a mesh uses each about six times) are divided and snapped once.
-    let pre: Option<Vec<PreVertex<V>>> =
-        (topology == Topology::Triangles && indices.len() >= 2 * outs.len()).then(|| {
-            let mut pre = pool::take();
-            if parallel && outs.len() >= 4096 {
-                outs.par_iter().map(|o| prepare(o, &state.viewport)).collect_into_vec(&mut pre);
-            } else {
-                pre.extend(outs.iter().map(|o| prepare(o, &state.viewport)));
-            }
-            pre
-        });
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
