@@ -168,7 +168,9 @@ pub fn offset_unit_r(max_abs_z: f64) -> f64 {
     let bits = z.to_bits();
     let biased = ((bits >> 23) & 0xff) as i32;
     let e = if biased == 0 { -126 } else { biased - 127 };
-    (2.0f64).powi(e - 23)
+    // 2^(e − 23) exactly, from its bits (e − 23 lies in −149 … 105, normal in f64): `powi`
+    // was a library call per triangle.
+    f64::from_bits(((e - 23 + 1023) as u64) << 52)
 }
 
 /// What a triangle covers, decided from its snapped vertices alone: culled or not, its facing
@@ -786,6 +788,20 @@ mod tests {
             let want = x >= xlo && x < xhi && t.covers(x, y);
             assert_eq!(x >= lo && x < hi, want, "case {case} row {y} x {x}: span {lo}..{hi} in {xlo}..{xhi}");
         }
+    }
+
+    #[test]
+    fn offset_unit_is_the_power_of_two() {
+        for bits in (0..=0xff).map(|b: u32| b << 23).chain([1, 0x7f_ffff, 0x3f80_0001, 0x7f7f_ffff]) {
+            let z = f32::from_bits(bits);
+            let biased = (bits >> 23) as i32;
+            let e = if biased == 0 { -126 } else { biased - 127 };
+            if z.is_finite() {
+                assert_eq!(offset_unit_r(z as f64), 2f64.powi(e - 23), "z = {z:e}");
+            }
+        }
+        assert_eq!(offset_unit_r(1.0), 2f64.powi(-23));
+        assert_eq!(offset_unit_r(0.0), 2f64.powi(-149));
     }
 
     #[test]
