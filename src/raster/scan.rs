@@ -138,9 +138,11 @@ impl<const V: usize> LazyPlanes<'_, V> {
     fn compute(&mut self) {
         let mut p = [Plane::default(); V];
         self.src.fill(&mut p);
-        for k in 0..V {
-            if self.flat_mask & (1 << k) != 0 {
-                p[k] = Plane { c: self.flat[k] as f64, dx: 0.0, dy: 0.0 };
+        if self.flat_mask != 0 {
+            for k in 0..V {
+                if self.flat_mask & (1 << k) != 0 {
+                    p[k] = Plane { c: self.flat[k] as f64, dx: 0.0, dy: 0.0 };
+                }
             }
         }
         self.planes = Some(p);
