@@ -4,7 +4,9 @@
 //! draw = vertex shading → primitive assembly → homogeneous clipping (clip.rs) → divide,
 //! viewport, snap, cull, setup (setup.rs) → binning into TILE×TILE tiles → per tile, the
 //! primitives in submission order: spans, 2×2 quads, interpolation (scan.rs, line.rs) →
-//! per-fragment operations (fragment.rs).
+//! per-fragment operations (fragment.rs). A small triangle of shared vertices is set up in
+//! each tile that draws it instead of in assembly (the same function on the same vertices:
+//! docs/raster.md §Setup in the tile).
 //!
 //! Determinism by ownership (llvmpipe's): each tile is one thread's disjoint slice of the
 //! target and sees its primitives in API order, so every pixel is written by one thread in
