@@ -906,6 +906,26 @@ mod tests {
         setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp).map(|t| t.geom)
     }
 
+    /// Each row's span from `next` (rows `ys` in turn) against `span` (an empty span may come
+    /// back as any empty pair); returns how many were not empty.
+    fn assert_rows_are_spans(
+        t: &TriGeom,
+        ys: std::ops::Range<i64>,
+        xlo: i64,
+        xhi: i64,
+        mut next: impl FnMut() -> (i64, i64),
+        case: usize,
+    ) -> usize {
+        let empty = |s: (i64, i64)| s.0 >= s.1;
+        let mut spanned = 0;
+        for y in ys {
+            let (got, want) = (next(), t.span(y, xlo, xhi));
+            assert!(got == want || empty(got) && empty(want), "case {case} row {y}: {got:?}, span {want:?}");
+            spanned += !empty(want) as usize;
+        }
+        spanned
+    }
+
     /// The walker against `span`, row by row, over random windows and runs of rows, on
     /// triangles of every shape: sub-pixel vertices (whose edge remainders meet the carry
     /// exactly now and then — the case a walker gets wrong by one), long thin slivers, and
@@ -923,13 +943,8 @@ mod tests {
             let px = size / SUB;
             let (xlo, xhi, y0) = (rnd(px + 4) - 2, rnd(px + 4) - 2 + rnd(px + 2), rnd(px + 4) - 2);
             let mut walk = t.spans_from(y0, xlo, xhi);
-            for y in y0..y0 + px + 2 {
-                let (got, want) = (walk.next_row(), t.span(y, xlo, xhi));
-                let empty = |s: (i64, i64)| s.0 >= s.1;
-                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: walked {got:?}, span {want:?}");
-                rows += 1;
-                spanned += !empty(want) as usize;
-            }
+            spanned += assert_rows_are_spans(&t, y0..y0 + px + 2, xlo, xhi, || walk.next_row(), case);
+            rows += px + 2;
         }
         assert!(rows > 1_000_000 && spanned > 200_000, "{rows} rows, {spanned} non-empty");
     }
@@ -950,13 +965,8 @@ mod tests {
             let px = (size / SUB).min(300);
             let (xlo, xhi, y0) = (rnd(px + 4) - 2, rnd(px + 4) - 2 + rnd(px + 2), rnd(px + 4) - 2);
             let mut each = t.row_spans(y0, xlo, xhi);
-            for y in y0..y0 + 12 {
-                let (got, want) = (each.next_row(&t), t.span(y, xlo, xhi));
-                let empty = |s: (i64, i64)| s.0 >= s.1;
-                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: {got:?}, span {want:?}");
-                rows += 1;
-                spanned += !empty(want) as usize;
-            }
+            spanned += assert_rows_are_spans(&t, y0..y0 + 12, xlo, xhi, || each.next_row(&t), case);
+            rows += 12;
         }
         assert!(rows > 400_000 && spanned > 30_000, "{rows} rows, {spanned} non-empty");
     }
@@ -986,12 +996,7 @@ mod tests {
                 continue;
             };
             taken += 1;
-            for y in y0..y0 + rows {
-                let (got, want) = (m.next_row(), t.span(y, xlo, xhi));
-                let empty = |s: (i64, i64)| s.0 >= s.1;
-                assert!(got == want || empty(got) && empty(want), "case {case} row {y}: {got:?}, span {want:?}");
-                spanned += !empty(want) as usize;
-            }
+            spanned += assert_rows_are_spans(&t, y0..y0 + rows, xlo, xhi, || m.next_row(), case);
             assert!(t.mask_rows(y0, rows, xlo, xlo + MASK_COLUMNS + 1).is_none(), "too wide a window");
         }
         assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
