@@ -369,18 +369,9 @@ impl TriGeom {
             let step = a * SUB;
             // A horizontal edge divides by 1 instead of 0 (its estimate is not used).
             let divisor = step | (step == 0) as i64;
-            let e = -(k as f64) / divisor as f64;
-            let e = if e > elo { e } else { elo };
-            let e = if e < ehi { e } else { ehi };
-            // SAFETY: e lies in [xlo − 1, xhi + 1], finite and well inside i64.
-            let x0: i64 = unsafe { e.to_int_unchecked() };
-            let covered = step * x0 + k >= 0;
-            let first = x0 + !covered as i64;
-            let end = x0 + covered as i64;
-            lo = if (step > 0) & (first > lo) { first } else { lo };
-            hi = if (step < 0) & (end < hi) { end } else { hi };
-            // A horizontal edge covers the whole row or none of it.
-            outside |= (step == 0) & (k < 0);
+            let miss;
+            (lo, hi, miss) = settle_edge(-(k as f64) / divisor as f64, elo, ehi, step, k, lo, hi);
+            outside |= miss;
         }
         (lo, if outside { lo } else { hi })
     }
@@ -546,20 +537,31 @@ impl RowSpans {
         for e in &mut self.edges {
             let (k, step) = (e.k, e.step);
             e.k += e.dk;
-            let x = k as f64 * e.neg_inv;
-            let x = if x > self.elo { x } else { self.elo };
-            let x = if x < self.ehi { x } else { self.ehi };
-            // SAFETY: x lies in [xlo − 1, xhi + 1], finite and well inside i64.
-            let x0: i64 = unsafe { x.to_int_unchecked() };
-            let covered = step * x0 + k >= 0;
-            let first = x0 + !covered as i64;
-            let end = x0 + covered as i64;
-            lo = if (step > 0) & (first > lo) { first } else { lo };
-            hi = if (step < 0) & (end < hi) { end } else { hi };
-            outside |= (step == 0) & (k < 0);
+            let miss;
+            (lo, hi, miss) = settle_edge(k as f64 * e.neg_inv, self.elo, self.ehi, step, k, lo, hi);
+            outside |= miss;
         }
         (lo, if outside { lo } else { hi })
     }
+}
+
+/// One edge's part of a row's span (`TriGeom::span`, `RowSpans`): the estimate `e` of where
+/// E(x) = step·x + k crosses 0, clamped to [elo, ehi] = [xlo − 1, xhi + 1] and truncated, names
+/// the integer whose exact test settles the bound (`span` argues why one test suffices); the
+/// span [lo, hi) narrowed by it, and whether the edge is horizontal and misses the row (a
+/// horizontal edge covers the whole row or none of it). Selects, not branches.
+#[inline(always)]
+fn settle_edge(e: f64, elo: f64, ehi: f64, step: i64, k: i64, lo: i64, hi: i64) -> (i64, i64, bool) {
+    let e = if e > elo { e } else { elo };
+    let e = if e < ehi { e } else { ehi };
+    // SAFETY: e lies in [xlo − 1, xhi + 1], finite and well inside i64.
+    let x0: i64 = unsafe { e.to_int_unchecked() };
+    let covered = step * x0 + k >= 0;
+    let first = x0 + !covered as i64;
+    let end = x0 + covered as i64;
+    let lo = if (step > 0) & (first > lo) { first } else { lo };
+    let hi = if (step < 0) & (end < hi) { end } else { hi };
+    (lo, hi, (step == 0) & (k < 0))
 }
 
 /// Widest window (in columns) and most rows that `TriGeom::mask_rows` takes.
