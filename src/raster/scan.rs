@@ -9,7 +9,7 @@
 
 use super::fragment::write_color;
 use super::lanes::{F4, M4};
-use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom};
+use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, set_flat_planes};
 use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
@@ -138,13 +138,7 @@ impl<const V: usize> LazyPlanes<'_, V> {
     fn compute(&mut self) {
         let mut p = [Plane::default(); V];
         self.src.fill(&mut p);
-        if self.flat_mask != 0 {
-            for k in 0..V {
-                if self.flat_mask & (1 << k) != 0 {
-                    p[k] = Plane { c: self.flat[k] as f64, dx: 0.0, dy: 0.0 };
-                }
-            }
-        }
+        set_flat_planes(&mut p, self.flat_mask, self.flat);
         self.planes = Some(p);
     }
 }

@@ -266,8 +266,9 @@ fn plane_of(f0: f64, f1: f64, f2: f64, d: [f64; 4], inv_d: f64) -> Plane {
     Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d }
 }
 
-/// `setup_triangle` without the varyings' planes, and what computes them: the rasterizer computes them only for a triangle some fragment of which survives the
-/// early tests (the same planes, later).
+/// `setup_triangle` without the varyings' planes, and what computes them: the rasterizer
+/// computes them only for a triangle some fragment of which survives the early tests (the
+/// same planes, later).
 #[inline(always)]
 pub fn setup_geometry<const V: usize>(
     v: [&WinVert<V>; 3],
@@ -322,10 +323,20 @@ impl<const V: usize> Tri<V> {
     /// Makes the varyings with bit k of `mask` flat, with the provoking vertex's `values`.
     #[inline]
     pub fn set_flat(&mut self, mask: u64, values: &[f32; V]) {
-        for k in 0..V {
-            if mask & (1 << k) != 0 {
-                self.var_w[k] = Plane { c: values[k] as f64, dx: 0.0, dy: 0.0 };
-            }
+        set_flat_planes(&mut self.var_w, mask, values);
+    }
+}
+
+/// Varying k's plane, for each bit k of `mask`, made flat: {c: the provoking vertex's value,
+/// dx = dy = 0} (`Tri::set_flat`, and the rasterizer's lazily computed planes).
+#[inline]
+pub fn set_flat_planes<const V: usize>(planes: &mut [Plane; V], mask: u64, values: &[f32; V]) {
+    if mask == 0 {
+        return;
+    }
+    for k in 0..V {
+        if mask & (1 << k) != 0 {
+            planes[k] = Plane { c: values[k] as f64, dx: 0.0, dy: 0.0 };
         }
     }
 }
