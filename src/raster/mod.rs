@@ -639,7 +639,11 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let tiles = fb.tiles_for_draw(&reached);
     debug_assert_eq!(tiles.len(), ntiles);
     if parallel && tiles.len() > 1 {
-        tiles.into_par_iter().enumerate().for_each(run_tile);
+        // One tile per task: otherwise rayon cuts the tiles into a few runs per thread and
+        // cuts a run again only when another thread steals it before it starts, so the run
+        // holding the car's tiles (a tenth of the tiles, half the work) kept one core busy
+        // while the other waited: 2 of the car's 7.5 ms main draw on two threads.
+        tiles.into_par_iter().enumerate().with_max_len(1).for_each(run_tile);
     } else {
         tiles.into_iter().enumerate().for_each(run_tile);
     }
