@@ -170,6 +170,44 @@ fn top_left_rule_on_a_shared_diagonal() {
     assert_eq!(s, want);
 }
 
+/// The inner loops' two instruction sets (raster::isa: SSE2 and AVX2) give the same bytes: a
+/// random scene with depth and stencil, shaded late and early, and a shared-vertex grid of
+/// small triangles drawn depth-only with polygon offset (the shadow pass's paths).
+#[test]
+fn instruction_sets_give_identical_bytes() {
+    let Some(avx2) = isa::Isa::avx2() else {
+        eprintln!("skipped: this CPU has no AVX2, so there is one instruction set only");
+        return;
+    };
+    let (w, h) = (300, 200);
+    let mut rng = TestRng(7);
+    let v: Vec<[f32; 4]> = (0..3000).map(|_| [rng.f() * 300.0, rng.f() * 200.0, rng.f(), rng.f()]).collect();
+    let idx: Vec<u32> = (0..3000).collect();
+    let (gv, gi) = grid(40, [3.0, 2.0, 290.0, 195.0], &mut rng);
+    let gv: Vec<[f32; 4]> = gv.iter().enumerate().map(|(k, p)| [p[0], p[1], (k % 17) as f32 / 17.0, 0.0]).collect();
+    let render = |isa: isa::Isa| {
+        isa.with(|| {
+            let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+            let st = RasterState::new(w, h)
+                .with_depth(CompareFunc::LessEqual, true)
+                .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
+            let vs = WinVs { w: 300.0, h: 200.0 };
+            draw(&mut fb, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
+            draw(&mut fb, &st, &vs, &AttrFsLate, &v[..900], &idx[..900], Topology::Triangles, Exec::Parallel).unwrap();
+            let mut depth = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+            let mut ds = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+            ds.polygon_offset = Some(PolygonOffset { factor: 1.5, units: 2.0 });
+            draw(&mut depth, &ds, &vs, &NoColor, &gv, &gi, Topology::Triangles, Exec::Parallel).unwrap();
+            let bits = |d: Vec<f32>| d.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+            (fb.read_rgba8(), bits(fb.read_depth()), fb.read_stencil(), bits(depth.read_depth()))
+        })
+    };
+    let base = render(isa::Isa::BASELINE);
+    assert!(render(avx2) == base, "AVX2 and the baseline differ");
+    // The scene is not trivial: both draws wrote depth.
+    assert!(base.1.iter().any(|&d| d != 1f32.to_bits()) && base.3.iter().any(|&d| d != 1f32.to_bits()));
+}
+
 #[test]
 fn threads_give_identical_bytes() {
     let (w, h) = (300, 200);

@@ -270,6 +270,29 @@ fn golden_bookshelf_and_demo() {
     }
 }
 
+/// The demo scene (SH, PCF shadow map, specular, the bookshelf's texture) gives the same
+/// frame, 8-bit and float, with the inner loops in AVX2 and in the baseline (raster::isa).
+#[test]
+fn instruction_sets_give_identical_frames() {
+    use prtref::raster::isa::Isa;
+    let Some(avx2) = Isa::avx2() else {
+        eprintln!("skipped: this CPU has no AVX2, so there is one instruction set only");
+        return;
+    };
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let s = Scene::load(&models.join("demo.toml")).unwrap();
+    let (transfer, _) = render::load_or_precompute(&s, &tmp("isa-demo")).unwrap();
+    let r = Renderer::new(&s, &transfer, 320, 180).unwrap();
+    let frame = |isa: Isa| {
+        isa.with(|| {
+            let fb = r.render(2).0;
+            (fb.read_rgba8(), fb.read_color().iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+        })
+    };
+    let base = frame(Isa::BASELINE);
+    assert!(frame(avx2) == base, "the demo frame differs between AVX2 and the baseline");
+}
+
 #[test]
 fn environment_lights_add_to_the_light_sh() {
     let d = tmp("env");

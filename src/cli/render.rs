@@ -115,6 +115,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         ("total", col(|t| Some(t.total_ms))),
     ];
     let fps = passes[3].1.map_or(0.0, |t| 1000.0 / t.0.max(1e-9));
+    // What the times were measured with: threads, and the inner loops' instruction set (the
+    // same images either way; raster::isa).
+    let (threads, isa) = (pool.current_num_threads(), prtref::raster::isa::Isa::current().name());
     if a.json {
         let items: Vec<String> = passes
             .iter()
@@ -127,14 +130,19 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             .collect();
         let mem = super::precompute::peak_memory_mib().map_or("null".to_string(), |m| format!("{m:.1}"));
         println!(
-            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, {}, \"fps\": {fps:.2}, \"peak_memory_mib\": {mem}, \"image\": \"{}\"}}",
+            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, \"threads\": {threads}, \"isa\": \"{isa}\", {}, \"fps\": {fps:.2}, \"peak_memory_mib\": {mem}, \"image\": \"{}\"}}",
             a.scene.display(),
             a.frames,
             items.join(", "),
             out.display()
         );
     } else {
-        println!("{} {w}×{h}, {} frame(s) → {}", a.scene.display(), a.frames, out.display());
+        println!(
+            "{} {w}×{h}, {} frame(s), {threads} thread(s), inner loops in {isa} → {}",
+            a.scene.display(),
+            a.frames,
+            out.display()
+        );
         for (n, s) in &passes {
             match s {
                 Some((m, lo, hi)) => println!("  {n:<6} median {m:8.2} ms  min {lo:8.2}  max {hi:8.2}"),

@@ -15,6 +15,7 @@
 
 pub mod clip;
 pub mod fragment;
+pub mod isa;
 pub mod lanes;
 pub mod line;
 pub mod scan;
@@ -592,6 +593,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         let i = &indices[3 * n as usize..3 * n as usize + 3];
         [i[0] as usize, i[1] as usize, i[2] as usize]
     };
+    let isa = isa::Isa::current();
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
@@ -611,7 +613,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 }
                 if e & RECORD != 0 {
                     match &b.prims[(e & !RECORD) as usize] {
-                        Prim::Tri(tri) => scan::raster_triangle(&mut tile, &r, tri, state, fs, flat),
+                        Prim::Tri(tri) => scan::raster_triangle(isa, &mut tile, &r, tri, state, fs, flat),
                         Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
                     }
                     continue;
@@ -628,7 +630,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 if let Some((tri, src)) = &set_up {
                     let mut planes =
                         scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
-                    scan::raster_triangle_with(&mut tile, &r, tri, &mut planes, state, fs, flat);
+                    scan::raster_triangle_with(isa, &mut tile, &r, tri, &mut planes, state, fs, flat);
                 }
             }
         }

@@ -8,6 +8,7 @@
 //! shading of the survivors; discard → shading first, tests after.
 
 use super::fragment::write_color;
+use super::isa::Isa;
 use super::lanes::{F4, M4};
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, set_flat_planes};
 use super::shader::{FragmentShader, Interpolant, Quad};
@@ -144,6 +145,7 @@ impl<const V: usize> LazyPlanes<'_, V> {
 }
 
 pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
+    isa: Isa,
     tile: &mut TileMut,
     r: &TileRect,
     tri: &Tri<V>,
@@ -151,14 +153,64 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     fs: &FS,
     flat_mask: u64,
 ) {
-    raster_triangle_with(tile, r, &tri.geom, &tri.var_w, state, fs, flat_mask)
+    raster_triangle_with(isa, tile, r, &tri.geom, &tri.var_w, state, fs, flat_mask)
 }
 
-/// `raster_triangle` with the varying planes from `planes` (`tri.var_w` is not read).
+/// `raster_triangle` with the varying planes from `planes` (`tri.var_w` is not read), in the
+/// instruction set `isa` proves available (the same bits either way: raster::isa).
+#[inline(always)]
+pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
+    isa: Isa,
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &TriGeom,
+    planes: impl VaryingPlanes<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if isa.is_avx2() {
+        // SAFETY: an `Isa` says AVX2 only where the CPU has it.
+        unsafe { raster_triangle_avx2(tile, r, tri, planes, state, fs, flat_mask) };
+        return;
+    }
+    let _ = isa;
+    raster_triangle_baseline(tile, r, tri, planes, state, fs, flat_mask)
+}
+
 // Out of line: inlined into the tile loop, LLVM no longer vectorised the quads' plane
 // evaluations (twice their instructions).
 #[inline(never)]
-pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
+fn raster_triangle_baseline<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &TriGeom,
+    planes: impl VaryingPlanes<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) {
+    raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn raster_triangle_avx2<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &TriGeom,
+    planes: impl VaryingPlanes<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) {
+    raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
+}
+
+#[inline(always)]
+fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,
     tri: &TriGeom,
@@ -338,7 +390,7 @@ fn depth_block(
     }
 }
 
-#[inline]
+#[inline(always)]
 fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,

@@ -141,8 +141,10 @@ fn tiled_col(i: usize) -> usize {
 }
 
 /// A depth attachment's clear bookkeeping as a texture sees it: tiles whose `dirty` entry lacks
-/// `DEPTH_DIRTY` hold `value` in every texel (target.rs keeps this true).
+/// `DEPTH_DIRTY` hold `value` in every texel (target.rs keeps this true). Only the SSE2 PCF
+/// path reads it (the portable one fetches every texel).
 #[derive(Clone, Copy)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 struct CleanTiles<'a> {
     dirty: &'a [u8],
     tiles_x: usize,
@@ -151,6 +153,7 @@ struct CleanTiles<'a> {
 
 /// The depth attachment's index in `ClearState::cleared` and its bit in `dirty`.
 const DEPTH_ATTACHMENT: usize = 1;
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const DEPTH_DIRTY: u8 = 1 << DEPTH_ATTACHMENT;
 
 /// Where a single-channel level keeps texel (i, j): `data[row(j) + col(i)]`.

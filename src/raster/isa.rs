@@ -1,0 +1,78 @@
+//! The instruction set the rasterizer's inner loops run in, chosen once per process: AVX2
+//! where the CPU has it, else x86-64's baseline SSE2 (and elsewhere the target's own).
+//!
+//! Both give the same bits (docs/raster.md §Determinism): AVX2 here is only wider registers
+//! and three-operand forms of the same IEEE operations, lane by lane. FMA is a separate feature
+//! and is never enabled (Rust never fuses a·b + c by itself), reductions are never reordered
+//! (no fast-math), and every path's code is the same Rust source compiled twice. Tests draw
+//! with both and compare bytes; CI runs the golden images again with `PRTREF_ISA=baseline`.
+
+use std::cell::Cell;
+use std::sync::OnceLock;
+
+thread_local! {
+    static OVERRIDE: Cell<Option<Isa>> = const { Cell::new(None) };
+}
+
+/// A proof that the inner loops may use AVX2 (or not): `Isa::avx2` is only made where the
+/// CPU reports AVX2, which is what makes calling the AVX2 forms sound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Isa(Kind);
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Baseline,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    /// The target's baseline (SSE2 on x86-64).
+    pub const BASELINE: Isa = Isa(Kind::Baseline);
+
+    /// AVX2 if this CPU has it.
+    pub fn avx2() -> Option<Isa> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Some(Isa(Kind::Avx2));
+        }
+        None
+    }
+
+    /// What a draw called on this thread uses: the `with` in force, else AVX2 where available
+    /// unless the environment variable `PRTREF_ISA` is `baseline` (read once).
+    pub fn current() -> Isa {
+        static DEFAULT: OnceLock<Isa> = OnceLock::new();
+        OVERRIDE.with(Cell::get).unwrap_or_else(|| {
+            *DEFAULT.get_or_init(|| match std::env::var("PRTREF_ISA").as_deref() {
+                Ok("baseline") => Isa::BASELINE,
+                _ => Isa::avx2().unwrap_or(Isa::BASELINE),
+            })
+        })
+    }
+
+    /// Runs `f` with the draws it calls on this thread in `self` (draws on other threads, such
+    /// as the hemi-cube's per-vertex ones on rayon's workers, keep the default).
+    pub fn with<R>(self, f: impl FnOnce() -> R) -> R {
+        struct Restore(Option<Isa>);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                OVERRIDE.with(|o| o.set(self.0));
+            }
+        }
+        let _restore = Restore(OVERRIDE.with(|o| o.replace(Some(self))));
+        f()
+    }
+
+    pub fn is_avx2(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.0 == Kind::Avx2 {
+            return true;
+        }
+        false
+    }
+
+    pub fn name(self) -> &'static str {
+        if self.is_avx2() { "avx2" } else { "baseline" }
+    }
+}
