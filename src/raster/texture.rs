@@ -117,6 +117,11 @@ fn quantize_weight(a: f32) -> f32 {
 #[inline(always)]
 fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
     match wrap {
+        // For a power of two the Euclidean remainder is the low bits (two's complement keeps
+        // them right for negative i too): a mask instead of a 64-bit division, four of which
+        // a bilinear fetch made (`repeat_of_a_power_of_two_is_the_euclidean_remainder`).
+        // (n & (n − 1), not `is_power_of_two`: without POPCNT that is a loop.)
+        Wrap::Repeat if n & (n - 1) == 0 => (i & (n as i64 - 1)) as usize,
         Wrap::Repeat => i.rem_euclid(n as i64) as usize,
         Wrap::ClampToEdge => i.clamp(0, n as i64 - 1) as usize,
     }
@@ -828,6 +833,16 @@ fn check_size(width: usize, height: usize, n: usize) -> Result<(), String> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn repeat_of_a_power_of_two_is_the_euclidean_remainder() {
+        for n in [1usize, 2, 4, 64, 1 << 14, 3, 6, 100] {
+            let m = n as i64;
+            for i in (-5 * m - 3..5 * m + 3).chain([i64::MIN / 2, i64::MAX / 2, -1e15 as i64, 1e15 as i64]) {
+                assert_eq!(wrap_index(i, n, Wrap::Repeat), i.rem_euclid(m) as usize, "i = {i}, n = {n}");
+            }
+        }
+    }
     use super::*;
     use crate::raster::target::Attachments;
 

@@ -184,10 +184,27 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
     // (handed over through memory, their wide reloads stalled on the narrow stores).
     #[inline(always)]
     fn shade_quad(&self, quad: &crate::raster::Quad<VARYINGS>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
-        if self.texture.is_some() {
-            // Textured objects (the bookshelf) take the per-lane path.
-            return crate::raster::shader::shade_lanes(self, quad, alive);
-        }
+        // surfaceColor: the decal texture at each alive lane (texture2D, its LOD from the quad's
+        // differences of uv as `Fragment::dfdx`/`dfdy` take them), or none (1.0).
+        let surface = match &self.texture {
+            Some((t, s)) => {
+                let (u, v) = (quad.varying(0), quad.varying(1));
+                let mut c = [[1.0f32; 4]; 3];
+                for l in 0..4 {
+                    if alive[l] {
+                        let (row, col) = (l & 2, l & 1);
+                        let dx = [u[row + 1] - u[row], v[row + 1] - v[row]];
+                        let dy = [u[col + 2] - u[col], v[col + 2] - v[col]];
+                        let texel = t.sample(s, [u[l], v[l]], dx, dy);
+                        for k in 0..3 {
+                            c[k][l] = texel[k];
+                        }
+                    }
+                }
+                Some(c)
+            }
+            None => None,
+        };
         // Each varying is interpolated where it is first needed: the shadow coordinate only
         // when shadow-mapped, vEye and vNormal only where some lane's specular is used.
         // A match, not `Option::map` with a closure: LLVM did not inline the closure (and then
@@ -199,7 +216,7 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
             }
             None => None,
         };
-        let c = self.fig9_quad(lookup, quad);
+        let c = self.fig9_quad(lookup, surface, quad);
         [Some(c[0]), Some(c[1]), Some(c[2]), Some(c[3])]
     }
 }
@@ -209,7 +226,12 @@ impl HybridFs<'_> {
     /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
     /// its two branches as selects.
     #[inline(always)]
-    fn fig9_quad(&self, lookup: Option<[f32; 4]>, quad: &crate::raster::Quad<VARYINGS>) -> [[f32; 4]; 4] {
+    fn fig9_quad(
+        &self,
+        lookup: Option<[f32; 4]>,
+        surface: Option<[[f32; 4]; 3]>,
+        quad: &crate::raster::Quad<VARYINGS>,
+    ) -> [[f32; 4]; 4] {
         let shadow = match lookup {
             Some(s) => F4::new(s) * 0.4,
             None => F4::splat(0.4),
@@ -239,10 +261,16 @@ impl HybridFs<'_> {
         // (A function, not a closure or `array::map`: LLVM does not always inline those, and
         // then the lanes go through memory.)
         #[inline(always)]
-        fn channel(dim: F4, lit: M4, p: F4, ms: f32, ls: f32, vertex_color: [f32; 4]) -> [f32; 4] {
-            (dim * (lit.select(p * ms, F4::splat(0.0)) * ls + F4::new(vertex_color))).to_array()
+        fn channel(dim: F4, lit: M4, p: F4, ms: f32, ls: f32, diffuse: F4) -> [f32; 4] {
+            (dim * (lit.select(p * ms, F4::splat(0.0)) * ls + diffuse)).to_array()
         }
-        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], quad.varying(12 + k));
+        // vertexColor × surfaceColor (without a texture the product with 1.0 is left out: it
+        // is the vertex colour exactly).
+        let diffuse = |k: usize| match &surface {
+            Some(sc) => F4::new(quad.varying(12 + k)) * F4::new(sc[k]),
+            None => F4::new(quad.varying(12 + k)),
+        };
+        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], diffuse(k));
         let c = [ch(0), ch(1), ch(2)];
         let lane = |q: usize| [c[0][q], c[1][q], c[2][q], 1.0];
         [lane(0), lane(1), lane(2), lane(3)]
@@ -261,6 +289,9 @@ mod tests {
         use crate::raster::{FragmentShader, Quad};
         let depth: Vec<f32> = (0..64 * 64).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
         let map = Texture::r32f(64, 64, &depth, false).unwrap();
+        let texels: Vec<[u8; 4]> =
+            (0..32 * 32).map(|i| [(i * 7) as u8, (i * 13) as u8, (i * 29 + 5) as u8, 255]).collect();
+        let decal = Texture::rgba8(32, 32, &texels, true).unwrap();
         let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15u64);
         // (x / 2^24)·2 − 1 is x / 2^23 − 1 exactly: uniform on [−1, 1).
         let mut rnd = move || rng.unit() * 2.0 - 1.0;
@@ -273,7 +304,8 @@ mod tests {
             };
             let l = normalize3([rnd(), rnd(), rnd()]);
             let fs = HybridFs {
-                texture: None,
+                // Textured in one case of four: per-lane LOD from the quad's uv differences.
+                texture: (case % 4 == 1).then_some((&decal, Sampler::LINEAR_REPEAT)),
                 shadow_map,
                 calc_specular: case % 5 != 0,
                 material_specular: [0.05 + (rnd() + 1.0) * 0.3, 0.5, 0.25],
