@@ -91,9 +91,12 @@ fn prefetch<T>(p: &T) {
     // SAFETY: prefetching is a hint; it never faults and reads nothing into the program.
     unsafe {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        // Every cache line the value touches, from the line of its first byte to that of its
+        // last (a 256-byte record at an 8-byte boundary spans five).
         let base = p as *const T as *const i8;
-        for off in (0..std::mem::size_of::<T>()).step_by(64) {
-            _mm_prefetch::<_MM_HINT_T0>(base.wrapping_add(off));
+        let skew = base as usize % 64;
+        for off in (0..skew + std::mem::size_of::<T>()).step_by(64) {
+            _mm_prefetch::<_MM_HINT_T0>(base.wrapping_sub(skew).wrapping_add(off));
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -597,41 +600,43 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
-        for b in &batches {
-            let list = b.tile_list(t);
-            for (k, &e) in list.iter().enumerate() {
-                // The primitives of one tile are scattered through the draw: ask for the one a
-                // few steps ahead while this one is scanned (a hint only; no effect on output).
-                if let Some(&next) = list.get(k + 4) {
-                    if next & RECORD != 0 {
-                        prefetch(&b.prims[(next & !RECORD) as usize]);
-                    } else if let Some(pre) = &pre {
-                        for v in corners(next) {
-                            prefetch(&pre[v]);
-                        }
+        // The tile's entries in submission order: each chunk's list in turn.
+        let entries = || batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
+        // The primitives of one tile are scattered through the draw: ask for the one a few
+        // entries ahead while this one is scanned, across chunk boundaries (a tile holds only
+        // a few triangles of each 1,024-triangle chunk, so a look-ahead within one chunk's list
+        // missed most of them). A hint only: no effect on output.
+        let mut ahead = entries().skip(4);
+        for (b, e) in entries() {
+            if let Some((nb, next)) = ahead.next() {
+                if next & RECORD != 0 {
+                    prefetch(&nb.prims[(next & !RECORD) as usize]);
+                } else if let Some(pre) = &pre {
+                    for v in corners(next) {
+                        prefetch(&pre[v]);
                     }
                 }
-                if e & RECORD != 0 {
-                    match &b.prims[(e & !RECORD) as usize] {
-                        Prim::Tri(tri) => scan::raster_triangle(isa, &mut tile, &r, tri, state, fs, flat),
-                        Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
-                    }
-                    continue;
+            }
+            if e & RECORD != 0 {
+                match &b.prims[(e & !RECORD) as usize] {
+                    Prim::Tri(tri) => scan::raster_triangle(isa, &mut tile, &r, tri, state, fs, flat),
+                    Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
                 }
-                // A triangle binned by its box: set up here, as assembly would have (the
-                // same `setup_triangle` on the same prepared vertices).
-                let (Some(pre), v) = (&pre, corners(e)) else { unreachable!("only prepared triangles are binned") };
-                let (Some(a), Some(bv), Some(c)) = (&pre[v[0]].win, &pre[v[1]].win, &pre[v[2]].win) else {
-                    unreachable!("binned triangles are inside every plane")
-                };
-                let st = state;
-                // (Borrowed, not moved out of the Option: a move copies the record.)
-                let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
-                if let Some((tri, src)) = &set_up {
-                    let mut planes =
-                        scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
-                    scan::raster_triangle_with(isa, &mut tile, &r, tri, &mut planes, state, fs, flat);
-                }
+                continue;
+            }
+            // A triangle binned by its box: set up here, as assembly would have (the
+            // same `setup_triangle` on the same prepared vertices).
+            let (Some(pre), v) = (&pre, corners(e)) else { unreachable!("only prepared triangles are binned") };
+            let (Some(a), Some(bv), Some(c)) = (&pre[v[0]].win, &pre[v[1]].win, &pre[v[2]].win) else {
+                unreachable!("binned triangles are inside every plane")
+            };
+            let st = state;
+            // (Borrowed, not moved out of the Option: a move copies the record.)
+            let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
+            if let Some((tri, src)) = &set_up {
+                let mut planes =
+                    scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
+                scan::raster_triangle_with(isa, &mut tile, &r, tri, &mut planes, state, fs, flat);
             }
         }
     };
