@@ -179,35 +179,37 @@ pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
     raster_triangle_baseline(tile, r, tri, planes, state, fs, flat_mask)
 }
 
-// Out of line: inlined into the tile loop, LLVM no longer vectorised the quads' plane
-// evaluations (twice their instructions).
-#[inline(never)]
-fn raster_triangle_baseline<const V: usize, FS: FragmentShader<V>>(
-    tile: &mut TileMut,
-    r: &TileRect,
-    tri: &TriGeom,
-    planes: impl VaryingPlanes<V>,
-    state: &RasterState,
-    fs: &FS,
-    flat_mask: u64,
-) {
-    raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
+/// The compilations of `raster_triangle_body` that `raster_triangle_with` chooses from: one
+/// per instruction set, the same source (raster::isa).
+macro_rules! raster_triangle_for {
+    ($(#[$attr:meta])* $name:ident) => {
+        $(#[$attr])*
+        fn $name<const V: usize, FS: FragmentShader<V>>(
+            tile: &mut TileMut,
+            r: &TileRect,
+            tri: &TriGeom,
+            planes: impl VaryingPlanes<V>,
+            state: &RasterState,
+            fs: &FS,
+            flat_mask: u64,
+        ) {
+            raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-fn raster_triangle_avx2<const V: usize, FS: FragmentShader<V>>(
-    tile: &mut TileMut,
-    r: &TileRect,
-    tri: &TriGeom,
-    planes: impl VaryingPlanes<V>,
-    state: &RasterState,
-    fs: &FS,
-    flat_mask: u64,
-) {
-    raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
-}
+// Out of line: inlined into the tile loop, LLVM no longer vectorised the quads' plane
+// evaluations (twice their instructions).
+raster_triangle_for!(
+    #[inline(never)]
+    raster_triangle_baseline
+);
+raster_triangle_for!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    raster_triangle_avx2
+);
 
 #[inline(always)]
 fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
