@@ -64,6 +64,7 @@ impl Isa {
         f()
     }
 
+    /// Whether the AVX2 compilations run.
     pub fn is_avx2(self) -> bool {
         #[cfg(target_arch = "x86_64")]
         if self.0 == Kind::Avx2 {
@@ -72,6 +73,7 @@ impl Isa {
         false
     }
 
+    /// "avx2" or "baseline", as `prtref render` reports it.
     pub fn name(self) -> &'static str {
         if self.is_avx2() { "avx2" } else { "baseline" }
     }

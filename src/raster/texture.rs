@@ -833,6 +833,8 @@ fn check_size(width: usize, height: usize, n: usize) -> Result<(), String> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use crate::raster::target::Attachments;
 
     #[test]
     fn repeat_of_a_power_of_two_is_the_euclidean_remainder() {
@@ -843,8 +845,6 @@ mod tests {
             }
         }
     }
-    use super::*;
-    use crate::raster::target::Attachments;
 
     fn checker() -> Texture {
         // 4×2: texel (i, j) red = i·64, green = j·255.
