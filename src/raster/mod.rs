@@ -85,22 +85,36 @@ pub struct DrawStats {
     pub rasterized: usize,
 }
 
+/// Prefetch hints for the cache lines at p, p + 64, … below p + len (a hint only: it never
+/// faults and changes no value).
 #[inline(always)]
-fn prefetch<T>(p: &T) {
+fn prefetch_bytes(p: *const u8, len: usize) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: prefetching is a hint; it never faults and reads nothing into the program.
     unsafe {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        // Every cache line the value touches, from the line of its first byte to that of its
-        // last (a 256-byte record at an 8-byte boundary spans five).
-        let base = p as *const T as *const i8;
-        let skew = base as usize % 64;
-        for off in (0..skew + std::mem::size_of::<T>()).step_by(64) {
-            _mm_prefetch::<_MM_HINT_T0>(base.wrapping_sub(skew).wrapping_add(off));
+        for off in (0..len).step_by(64) {
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off) as *const i8);
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
+    let _ = (p, len);
+}
+
+/// The lines at a value's start, one per 64 of its bytes.
+#[inline(always)]
+fn prefetch<T>(p: &T) {
+    prefetch_bytes(p as *const T as *const u8, std::mem::size_of::<T>());
+}
+
+/// Every line a value touches, from that of its first byte to that of its last: a 256-byte
+/// record at an 8-byte boundary spans five, and its enum tag, read first, sits in the fifth.
+/// (For the small prepared vertices the extra line cost more than it saved.)
+#[inline(always)]
+fn prefetch_whole<T>(p: &T) {
+    let base = p as *const T as *const u8;
+    let skew = base as usize % 64;
+    prefetch_bytes(base.wrapping_sub(skew), skew + std::mem::size_of::<T>());
 }
 
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
@@ -597,46 +611,64 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         [i[0] as usize, i[1] as usize, i[2] as usize]
     };
     let isa = isa::Isa::current();
+    // One list entry drawn into its tile: a record, or a triangle set up here.
+    let draw_entry = |tile: &mut target::TileMut, r: &TileRect, b: &Batch<V>, e: u32| {
+        if e & RECORD != 0 {
+            match &b.prims[(e & !RECORD) as usize] {
+                Prim::Tri(tri) => scan::raster_triangle(isa, tile, r, tri, state, fs, flat),
+                Prim::Line(l) => line::raster_line(tile, r, l, state, fs, flat),
+            }
+            return;
+        }
+        // A triangle binned by its box: set up here, as assembly would have (the same
+        // `setup_triangle` on the same prepared vertices).
+        let (Some(pre), v) = (&pre, corners(e)) else { unreachable!("only prepared triangles are binned") };
+        let (Some(a), Some(bv), Some(c)) = (&pre[v[0]].win, &pre[v[1]].win, &pre[v[2]].win) else {
+            unreachable!("binned triangles are inside every plane")
+        };
+        let st = state;
+        // (Borrowed, not moved out of the Option: a move copies the record.)
+        let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
+        if let Some((tri, src)) = &set_up {
+            let mut planes = scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
+            scan::raster_triangle_with(isa, tile, r, tri, &mut planes, state, fs, flat);
+        }
+    };
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
-        // The tile's entries in submission order: each chunk's list in turn.
-        let entries = || batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
         // The primitives of one tile are scattered through the draw: ask for the one a few
-        // entries ahead while this one is scanned, across chunk boundaries (a tile holds only
-        // a few triangles of each 1,024-triangle chunk, so a look-ahead within one chunk's list
-        // missed most of them). A hint only: no effect on output.
-        let mut ahead = entries().skip(4);
-        for (b, e) in entries() {
-            if let Some((nb, next)) = ahead.next() {
-                if next & RECORD != 0 {
-                    prefetch(&nb.prims[(next & !RECORD) as usize]);
-                } else if let Some(pre) = &pre {
-                    for v in corners(next) {
-                        prefetch(&pre[v]);
+        // entries ahead while this one is scanned (a hint only: no effect on output).
+        if let Some(pre) = &pre {
+            // Mostly triangles set up here, whose vertices are mostly cached already: the
+            // look-ahead stays within a chunk's list (across chunks, as below, the car's frame
+            // was 0.3–0.6 ms slower, most of it in the shadow pass).
+            for b in &batches {
+                let list = b.tile_list(t);
+                for (k, &e) in list.iter().enumerate() {
+                    if let Some(&next) = list.get(k + 4) {
+                        if next & RECORD != 0 {
+                            prefetch_whole(&b.prims[(next & !RECORD) as usize]);
+                        } else {
+                            for v in corners(next) {
+                                prefetch(&pre[v]);
+                            }
+                        }
                     }
+                    draw_entry(&mut tile, &r, b, e);
                 }
             }
-            if e & RECORD != 0 {
-                match &b.prims[(e & !RECORD) as usize] {
-                    Prim::Tri(tri) => scan::raster_triangle(isa, &mut tile, &r, tri, state, fs, flat),
-                    Prim::Line(l) => line::raster_line(&mut tile, &r, l, state, fs, flat),
+        } else {
+            // Records only: looked for across chunk boundaries (a tile holds only a few
+            // triangles of each 1,024-triangle chunk, so a look-ahead within one chunk's list
+            // missed most of them and the loop waited on each record's first load).
+            let entries = || batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
+            let mut ahead = entries().skip(4);
+            for (b, e) in entries() {
+                if let Some((nb, next)) = ahead.next() {
+                    prefetch_whole(&nb.prims[(next & !RECORD) as usize]);
                 }
-                continue;
-            }
-            // A triangle binned by its box: set up here, as assembly would have (the
-            // same `setup_triangle` on the same prepared vertices).
-            let (Some(pre), v) = (&pre, corners(e)) else { unreachable!("only prepared triangles are binned") };
-            let (Some(a), Some(bv), Some(c)) = (&pre[v[0]].win, &pre[v[1]].win, &pre[v[2]].win) else {
-                unreachable!("binned triangles are inside every plane")
-            };
-            let st = state;
-            // (Borrowed, not moved out of the Option: a move copies the record.)
-            let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
-            if let Some((tri, src)) = &set_up {
-                let mut planes =
-                    scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
-                scan::raster_triangle_with(isa, &mut tile, &r, tri, &mut planes, state, fs, flat);
+                draw_entry(&mut tile, &r, b, e);
             }
         }
     };
