@@ -200,6 +200,34 @@ fn render_command() {
     }
 }
 
+/// `PRTREF_ISA` picks the inner loops' instruction set, `render --json` reports it, and a value
+/// it cannot use is said on stderr (the frame is drawn all the same).
+#[test]
+fn isa_environment_variable() {
+    let d = tmp("isa-env");
+    let f = d.join("box.toml");
+    std::fs::write(&f, BOX_SCENE).unwrap();
+    let bin = env!("CARGO_BIN_EXE_prtref");
+    let run = |isa: &str| {
+        let png = d.join(format!("box-{isa}.png"));
+        let out = Command::new(bin)
+            .env("PRTREF_ISA", isa)
+            .args(["render", f.to_str().unwrap(), "--json", "--size", "24x16", "--out", png.to_str().unwrap()])
+            .args(["--cache", d.join("c").to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned(), png)
+    };
+    let (json, _, base_png) = run("baseline");
+    assert!(json.contains("\"isa\": \"baseline\"") && json.contains("\"threads\": "), "{json}");
+    let (json, err, png) = run("sse9");
+    assert!(err.contains("PRTREF_ISA=\"sse9\" is neither baseline nor avx2"), "{err}");
+    let best = if prtref::raster::isa::Isa::avx2().is_some() { "avx2" } else { "baseline" };
+    assert!(json.contains(&format!("\"isa\": \"{best}\"")), "{json}");
+    assert_eq!(std::fs::read(&png).unwrap(), std::fs::read(&base_png).unwrap(), "the instruction sets' images differ");
+}
+
 #[test]
 fn comparison_modes_leave_out_their_stages() {
     use prtref::render::frame::Mode;

@@ -39,16 +39,29 @@ impl Isa {
         None
     }
 
-    /// What a draw called on this thread uses: the `with` in force, else AVX2 where available
-    /// unless the environment variable `PRTREF_ISA` is `baseline` (read once).
+    /// What a draw called on this thread uses: the `with` in force, else the process default —
+    /// AVX2 where available, or what the environment variable `PRTREF_ISA` asks for
+    /// (`baseline` or `avx2`; read once, and a value it cannot honour is said on stderr).
     pub fn current() -> Isa {
         static DEFAULT: OnceLock<Isa> = OnceLock::new();
-        OVERRIDE.with(Cell::get).unwrap_or_else(|| {
-            *DEFAULT.get_or_init(|| match std::env::var("PRTREF_ISA").as_deref() {
-                Ok("baseline") => Isa::BASELINE,
-                _ => Isa::avx2().unwrap_or(Isa::BASELINE),
-            })
-        })
+        OVERRIDE.with(Cell::get).unwrap_or_else(|| *DEFAULT.get_or_init(Isa::from_env))
+    }
+
+    fn from_env() -> Isa {
+        let best = Isa::avx2().unwrap_or(Isa::BASELINE);
+        match std::env::var("PRTREF_ISA") {
+            Err(_) => best,
+            Ok(v) if v.is_empty() => best,
+            Ok(v) if v == "baseline" => Isa::BASELINE,
+            Ok(v) if v == "avx2" => Isa::avx2().unwrap_or_else(|| {
+                eprintln!("prtref: PRTREF_ISA=avx2, but this CPU has no AVX2: using the baseline");
+                Isa::BASELINE
+            }),
+            Ok(v) => {
+                eprintln!("prtref: PRTREF_ISA={v:?} is neither baseline nor avx2: using {}", best.name());
+                best
+            }
+        }
     }
 
     /// Runs `f` with the draws it calls on this thread in `self` (draws on other threads, such
