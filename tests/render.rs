@@ -156,11 +156,17 @@ fn reused_targets_give_the_frames_of_fresh_ones() {
     }
 }
 
-#[test]
-fn render_command() {
-    let d = tmp("cli");
+/// A fresh folder holding the box scene as `box.toml`: (folder, scene file).
+fn box_scene_file(name: &str) -> (PathBuf, PathBuf) {
+    let d = tmp(name);
     let f = d.join("box.toml");
     std::fs::write(&f, BOX_SCENE).unwrap();
+    (d, f)
+}
+
+#[test]
+fn render_command() {
+    let (d, f) = box_scene_file("cli");
     let bin = env!("CARGO_BIN_EXE_prtref");
     let out = Command::new(bin).args(["render", f.to_str().unwrap(), "--explain"]).output().unwrap();
     assert!(out.status.success());
@@ -204,9 +210,7 @@ fn render_command() {
 /// it cannot use is said on stderr (the frame is drawn all the same).
 #[test]
 fn isa_environment_variable() {
-    let d = tmp("isa-env");
-    let f = d.join("box.toml");
-    std::fs::write(&f, BOX_SCENE).unwrap();
+    let (d, f) = box_scene_file("isa-env");
     let bin = env!("CARGO_BIN_EXE_prtref");
     let run = |isa: &str| {
         let png = d.join(format!("box-{isa}.png"));
