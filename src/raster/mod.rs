@@ -252,9 +252,17 @@ fn tiles_reached(b: [i32; 4]) -> i64 {
 }
 
 /// Appends a primitive record and its list entry.
+#[inline(always)]
 fn push_record<const V: usize>(p: Prim<V>, prims: &mut Vec<Prim<V>>, entries: &mut Vec<Binned>) {
     entries.push((RECORD | prims.len() as u32, p.bbox()));
     prims.push(p);
+}
+
+/// Whether a clip position has no NaN or infinity (all four tested, without an early exit:
+/// almost every vertex is finite, and a branch per coordinate costs more than the test).
+#[inline(always)]
+fn finite_position<const V: usize>(o: &VsOut<V>) -> bool {
+    o.position.iter().fold(true, |all, c| all & c.is_finite())
 }
 
 fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
@@ -312,7 +320,7 @@ struct PreVertex<const V: usize> {
 }
 
 fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
-    if !o.position.iter().all(|c| c.is_finite()) {
+    if !finite_position(o) {
         return PreVertex { finite: false, code: 0, win: None };
     }
     let cv = to_clip(o);
@@ -327,6 +335,7 @@ struct Assembled<'a, const V: usize> {
 }
 
 impl<const V: usize> Assembled<'_, V> {
+    #[inline(always)]
     fn push(&mut self, p: Prim<V>) {
         push_record(p, self.prims, self.entries);
     }
@@ -367,7 +376,7 @@ fn assemble_triangle<const V: usize>(
             return true;
         }
     }
-    if tri.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
+    if !(finite_position(tri[0]) & finite_position(tri[1]) & finite_position(tri[2])) {
         return false;
     }
     let cv = [to_clip(tri[0]), to_clip(tri[1]), to_clip(tri[2])];
@@ -453,7 +462,7 @@ fn assemble_line<const V: usize>(
     clamp: [i64; 4],
     out: &mut Assembled<V>,
 ) -> bool {
-    if seg.iter().any(|o| !o.position.iter().all(|c| c.is_finite())) {
+    if !(finite_position(seg[0]) & finite_position(seg[1])) {
         return false;
     }
     let (a, b) = (to_clip(seg[0]), to_clip(seg[1]));

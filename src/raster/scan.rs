@@ -92,6 +92,23 @@ impl Rows {
             Rows::Mask(m) => m.next_row(),
         }
     }
+
+    /// The next row's covered pixels as bits of the 64 columns from `tile_x0` (bit c: column
+    /// tile_x0 + c), the row's span inside the tile: a small triangle's mask as it is, shifted
+    /// into place; a span as its run of ones.
+    #[inline(always)]
+    fn next_bits(&mut self, tri: &TriGeom, tile_x0: i64) -> u64 {
+        const _: () = assert!(TILE == 64);
+        if let Rows::Mask(m) = self {
+            let (row, xlo) = m.next_bits_at();
+            return (row as u64) << (xlo - tile_x0);
+        }
+        let (lo, hi) = self.next(tri);
+        // (n = 0 gives no bits whatever the shift; n = 64 is a whole tile row.)
+        let n = (hi - lo).clamp(0, 64) as u32;
+        let ones = if n == 64 { !0 } else { (1u64 << n) - 1 };
+        ones.wrapping_shl((lo - tile_x0) as u32)
+    }
 }
 
 /// A triangle's varying planes as the quad loop asks for them: a record's own (`&[Plane; V]`),
@@ -275,34 +292,25 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
     let mut walk = Rows::new(tri, y0, y1, x0, x1);
     let mut yq = y0 & !1;
     while yq < y1 {
+        // The pair's rows as bits of the tile's 64 columns (rows y0, y0 + 1, … in order, as
+        // `Rows` takes them; a row outside the box has none): a quad's lane mask is then two
+        // bits of each row, without a comparison per lane.
         let rows = [yq, yq + 1];
-        let mut spans = [(0i64, 0i64); 2];
+        let mut rows_bits = [0u64; 2];
         for (j, &y) in rows.iter().enumerate() {
-            // Rows y0, y0 + 1, … in order, as `Rows` takes them.
-            spans[j] = if y >= y0 && y < y1 { walk.next(tri) } else { (0, 0) };
-        }
-        // The pair's column range, from the non-empty spans (selects: whether a row of a
-        // small triangle is empty is no pattern a predictor learns).
-        let full = [spans[0].0 < spans[0].1, spans[1].0 < spans[1].1];
-        if full[0] | full[1] {
-            let start = |j: usize| if full[j] { spans[j].0 } else { i64::MAX };
-            let end = |j: usize| if full[j] { spans[j].1 } else { i64::MIN };
-            let (lo, hi) = (start(0).min(start(1)), end(0).max(end(1)));
-            // Each row's span as bits of the tile's 64 columns (TILE = 64): a quad's lane mask
-            // is then two bits of each row, without a comparison per lane.
-            const _: () = assert!(TILE == 64);
-            // (n = 0 gives no bits whatever the shift; n = 64 is a whole tile row.)
-            let bits = |s: (i64, i64)| -> u64 {
-                let n = (s.1 - s.0).clamp(0, 64) as u32;
-                let ones = if n == 64 { !0 } else { (1u64 << n) - 1 };
-                ones.wrapping_shl((s.0 - r.x0) as u32)
-            };
-            let rows_bits = [bits(spans[0]), bits(spans[1])];
-            let mut xq = lo & !1;
-            while xq < hi {
-                shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, xq, yq, rows_bits);
-                xq += 2;
+            if y >= y0 && y < y1 {
+                rows_bits[j] = walk.next_bits(tri, r.x0);
             }
+        }
+        // Bit c (c even) of `quads`: the quad at column c has a covered lane. Only those are
+        // visited, in increasing x (selects and bit scans: whether a column of a small
+        // triangle is covered is no pattern a predictor learns).
+        let cols = rows_bits[0] | rows_bits[1];
+        let mut quads = (cols | cols >> 1) & 0x5555_5555_5555_5555;
+        while quads != 0 {
+            let c = quads.trailing_zeros() as i64;
+            quads &= quads - 1;
+            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, rows_bits);
         }
         yq += 2;
     }

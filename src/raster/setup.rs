@@ -57,6 +57,7 @@ const MAX_WINDOW: f64 = (1u64 << 40) as f64;
 /// Perspective divide and viewport transform (GL 4.6 §13.8.1); depth range [0, 1]:
 /// z_w = 0.5·z_ndc + 0.5. Returns None for w ≤ 0 or non-finite results (degenerate after
 /// clipping: only a polygon through the eye can reach w = 0).
+#[inline(always)]
 pub fn to_window<const V: usize>(c: &ClipVert<V>, vp: &Viewport) -> Option<WinVert<V>> {
     let w = c.pos[3];
     if !(w > 0.0) {
@@ -599,7 +600,7 @@ impl TriGeom {
     /// which is checked: None otherwise (a large or far-reaching triangle), and for larger
     /// windows. (All rows are found here, in registers: carried from row to row through
     /// memory, the lanes' reloads stalled on their stores.)
-    #[inline]
+    #[inline(always)]
     pub fn mask_rows(&self, y0: i64, rows: i64, xlo: i64, xhi: i64) -> Option<MaskRows> {
         let n = xhi - xlo;
         if n <= 0 || n > MASK_COLUMNS || !(0..=MASK_ROWS).contains(&rows) {
@@ -675,6 +676,12 @@ fn covered(e: &EdgeLanes) -> u32 {
 }
 
 impl MaskRows {
+    /// The next row's covered columns and the column of bit 0.
+    #[inline(always)]
+    pub fn next_bits_at(&mut self) -> (u32, i64) {
+        (self.next_bits(), self.xlo)
+    }
+
     /// The next row's covered columns: bit c is column xlo + c.
     #[inline(always)]
     pub fn next_bits(&mut self) -> u32 {
