@@ -507,21 +507,26 @@ fn polygon_offset_moves_depth_by_gl_formula() {
 
 #[test]
 fn scissor_and_color_mask() {
+    // Scissor boxes starting at odd and even columns and rows: the two triangles are small
+    // enough to be drawn from their coverage masks, whose quads start at even coordinates,
+    // so a box's first column or row may cut a quad.
     let (w, h) = (8, 8);
     let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
-    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-    fb.clear_color([0.0, 0.0, 0.5, 0.25]);
-    let mut st = RasterState::new(w, h);
-    st.scissor = Some(Rect { x: 2, y: 1, width: 3, height: 2 });
-    st.color_mask = [true, true, false, false];
-    draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &AttrFs, &v, &[0, 1, 2, 0, 2, 3], Topology::Triangles, Exec::Serial)
-        .unwrap();
-    let c = fb.read_color();
-    for y in 0..h {
-        for x in 0..w {
-            let inside = (2..5).contains(&x) && (1..3).contains(&y);
-            let want = if inside { [1.0, 0.0, 0.5, 0.25] } else { [0.0, 0.0, 0.5, 0.25] };
-            assert_eq!(c[y * w + x], want, "({x}, {y})");
+    for (x0, y0, sw, sh) in [(2, 1, 3, 2), (3, 2, 4, 3), (1, 3, 6, 5), (5, 0, 1, 8)] {
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        fb.clear_color([0.0, 0.0, 0.5, 0.25]);
+        let mut st = RasterState::new(w, h);
+        st.scissor = Some(Rect { x: x0, y: y0, width: sw, height: sh });
+        st.color_mask = [true, true, false, false];
+        let (vs, idx) = (WinVs { w: 8.0, h: 8.0 }, [0, 1, 2, 0, 2, 3]);
+        draw(&mut fb, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+        let c = fb.read_color();
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (x0..x0 + sw).contains(&(x as i64)) && (y0..y0 + sh).contains(&(y as i64));
+                let want = if inside { [1.0, 0.0, 0.5, 0.25] } else { [0.0, 0.0, 0.5, 0.25] };
+                assert_eq!(c[y * w + x], want, "({x}, {y}) with the box at ({x0}, {y0})");
+            }
         }
     }
 }

@@ -289,6 +289,32 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
         return;
     }
 
+    // A triangle whose quads here lie in one block of 4×4 quads: its coverage as one mask
+    // and one loop over its covered quads (a loop per row pair mispredicted its exit on
+    // every pair of a small triangle).
+    let (xb, yb) = (x0 & !1, y0 & !1);
+    if x1 - xb <= MASK_COLUMNS
+        && y1 - yb <= MASK_ROWS
+        && let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1)
+    {
+        // Byte i: row yb + i, bit j: column xb + j. (Moving the rows by one column cannot
+        // carry a bit into the next byte: then x1 − x0 ≤ 7, so bit 7 of every row is clear.)
+        let block = (m.bits() << (x0 - xb)) << (8 * (y0 - yb));
+        const EVEN_ROWS: u64 = 0x00ff_00ff_00ff_00ff;
+        let (lower, upper) = (block & EVEN_ROWS, (block >> 8) & EVEN_ROWS);
+        // Bit 16·k + 2·j: quad (j, k) of the block has a covered lane. Visited in increasing
+        // bit order: row pairs upwards, each left to right, as the loop below visits them.
+        let pairs = lower | upper;
+        let mut quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
+        while quads != 0 {
+            let b = quads.trailing_zeros();
+            quads &= quads - 1;
+            let covered = ((lower >> b) & 3) as u32 | (((upper >> b) & 3) as u32) << 2;
+            let (xq, yq) = (xb + (b & 15) as i64, yb + 2 * (b >> 4) as i64);
+            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, xq, yq, covered);
+        }
+        return;
+    }
     let mut walk = Rows::new(tri, y0, y1, x0, x1);
     let mut yq = y0 & !1;
     while yq < y1 {
@@ -310,7 +336,9 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
         while quads != 0 {
             let c = quads.trailing_zeros() as i64;
             quads &= quads - 1;
-            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, rows_bits);
+            // The quad's columns are bits c and c + 1 of its rows' masks.
+            let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
+            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, covered);
         }
         yq += 2;
     }
@@ -411,13 +439,11 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     flat_mask: u64,
     xq: i64,
     yq: i64,
-    rows_bits: [u64; 2],
+    covered: u32,
 ) {
-    // Lane masks are bits of one integer, not [bool; 4]: four byte stores read back as one
-    // word stall store forwarding, which cost half of this function on small triangles.
-    // The quad's columns are bits c and c + 1 of its rows' masks (c even, so both in range).
-    let c = (xq - r.x0) as u32;
-    let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
+    // Lane masks are bits of one integer (`covered`: bit l, lane l), not [bool; 4]: four
+    // byte stores read back as one word stall store forwarding, which cost half of this
+    // function on small triangles.
     if covered == 0 {
         return;
     }

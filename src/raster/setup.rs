@@ -676,6 +676,12 @@ fn covered(e: &EdgeLanes) -> u32 {
 }
 
 impl MaskRows {
+    /// All rows' masks: byte r is row y0 + r, bit c of it column xlo + c.
+    #[inline(always)]
+    pub fn bits(&self) -> u64 {
+        self.bits
+    }
+
     /// The next row's covered columns and the column of bit 0.
     #[inline(always)]
     pub fn next_bits_at(&mut self) -> (u32, i64) {
