@@ -328,17 +328,18 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
                 rows_bits[j] = walk.next_bits(tri, r.x0);
             }
         }
-        // Bit c (c even) of `quads`: the quad at column c has a covered lane. Only those are
-        // visited, in increasing x (selects and bit scans: whether a column of a small
-        // triangle is covered is no pattern a predictor learns).
+        // The pair's columns from the lowest covered (rounded down to a quad) to past the
+        // highest; a quad in between without a covered lane returns at once.
         let cols = rows_bits[0] | rows_bits[1];
-        let mut quads = (cols | cols >> 1) & 0x5555_5555_5555_5555;
-        while quads != 0 {
-            let c = quads.trailing_zeros() as i64;
-            quads &= quads - 1;
-            // The quad's columns are bits c and c + 1 of its rows' masks.
-            let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
-            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, covered);
+        if cols != 0 {
+            let (lo, hi) = ((cols.trailing_zeros() & !1) as i64, 64 - cols.leading_zeros() as i64);
+            let mut c = lo;
+            while c < hi {
+                // The quad's columns are bits c and c + 1 of its rows' masks.
+                let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
+                shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, covered);
+                c += 2;
+            }
         }
         yq += 2;
     }
