@@ -507,18 +507,20 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     }
     let parallel = exec == Exec::Parallel && rayon::current_num_threads() > 1;
 
-    // 1. Vertex shading. When the indices touch fewer vertices than the buffer holds, each
-    // referenced vertex is shaded where it is used instead of shading the whole buffer (the
-    // shader is a pure function, so the outputs are the same).
-    let sparse = indices.len() < vertices.len();
+    // 1. Vertex shading. When there are no more indices than vertices (each vertex used about
+    // once, as in a triangle soup, or a draw of part of a buffer), each index's vertex is
+    // shaded in assembly, where it is used: shading the buffer first would only write the
+    // outputs out and read them back (the shader is a pure function, so the outputs are the
+    // same either way).
+    let in_assembly = indices.len() <= vertices.len();
     // Shared vertices (a mesh uses each about six times) are also divided and snapped once,
     // in the same pass as their shading (`PreVertex`).
-    let prepared = !sparse && topology == Topology::Triangles && indices.len() >= 2 * vertices.len();
+    let prepared = topology == Topology::Triangles && indices.len() >= 2 * vertices.len();
     let vp = &state.viewport;
     let mut outs: Vec<VsOut<V>> = pool::take();
     let mut pre: Option<Vec<PreVertex<V>>> = prepared.then(pool::take);
-    if sparse {
-        outs.extend(indices.iter().map(|&i| vs.shade(&vertices[i as usize])));
+    if in_assembly {
+        // (Nothing to do before assembly.)
     } else if let Some(pre) = pre.as_mut() {
         let shade_and_prepare = |v: &VS::Vertex| {
             let o = vs.shade(v);
@@ -541,13 +543,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     } else {
         outs.extend(vertices.iter().map(|v| vs.shade(v)));
     }
-    let sequential: Vec<u32>;
-    let indices = if sparse {
-        sequential = (0..indices.len() as u32).collect();
-        &sequential[..]
-    } else {
-        indices
-    };
 
     // 2–4. Assembly, clipping, setup and binning, in chunks of consecutive primitives. Each
     // chunk keeps its primitives together with per-tile index lists (counting sort, so each
@@ -566,17 +561,30 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         for (k, p) in idx.chunks_exact(per).enumerate() {
             // Numbers at or above RECORD are never set up in a tile (see assemble_triangle).
             let tri_no = u32::try_from(c * (chunk / per) + k).unwrap_or(RECORD);
+            // The corners' vertex outputs: shaded here (`in_assembly`), or step 1's.
+            let shade = |k: usize| vs.shade(&vertices[p[k] as usize]);
             let ok = match topology {
-                Topology::Triangles => assemble_triangle(
-                    [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]],
-                    pre.as_ref().map(|v| [&v[p[0] as usize], &v[p[1] as usize], &v[p[2] as usize]]),
-                    tri_no,
-                    state,
-                    clamp,
-                    VS::FLAT,
-                    &mut out,
-                ),
-                Topology::Lines => assemble_line([&outs[p[0] as usize], &outs[p[1] as usize]], state, clamp, &mut out),
+                Topology::Triangles => {
+                    let here: [VsOut<V>; 3];
+                    let o = if in_assembly {
+                        here = [shade(0), shade(1), shade(2)];
+                        [&here[0], &here[1], &here[2]]
+                    } else {
+                        [&outs[p[0] as usize], &outs[p[1] as usize], &outs[p[2] as usize]]
+                    };
+                    let pre = pre.as_ref().map(|v| [&v[p[0] as usize], &v[p[1] as usize], &v[p[2] as usize]]);
+                    assemble_triangle(o, pre, tri_no, state, clamp, VS::FLAT, &mut out)
+                }
+                Topology::Lines => {
+                    let here: [VsOut<V>; 2];
+                    let o = if in_assembly {
+                        here = [shade(0), shade(1)];
+                        [&here[0], &here[1]]
+                    } else {
+                        [&outs[p[0] as usize], &outs[p[1] as usize]]
+                    };
+                    assemble_line(o, state, clamp, &mut out)
+                }
             };
             if !ok {
                 bad += 1;

@@ -449,10 +449,15 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         return;
     }
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
-    let rx = [xq as f64 + 0.5 - ox, (xq + 1) as f64 + 0.5 - ox];
-    let ry = [yq as f64 + 0.5 - oy, (yq + 1) as f64 + 0.5 - oy];
+    // Each lane's centre offset from the origin: (x + 0.5) − ox with x the lane's column, as
+    // `depth_at`'s callers compute it (x + 0.5 and x + 1.5 are exact in f64).
+    let (fx, fy) = (xq as f64, yq as f64);
+    const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
+    const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
+    let rx: [f64; 4] = std::array::from_fn(|l| fx + LANE_X[l] - ox);
+    let ry: [f64; 4] = std::array::from_fn(|l| fy + LANE_Y[l] - oy);
     // `depth_at` for every lane (helpers' values are never used).
-    let zp = tri.z.at4(rx, ry);
+    let zp = tri.z.at4(&rx, &ry);
     let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
     let mut alive = covered;
     // The lanes' places in the tile (a quad never straddles a tile: both are aligned to even
@@ -492,7 +497,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     }
     // The varyings are interpolated when the shader reads them (`Quad::varying`), from w
     // at every lane (helpers too: they feed the derivatives).
-    let inv_w = tri.inv_w.at4(rx, ry);
+    let inv_w = tri.inv_w.at4(&rx, &ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
     let q = Quad::interpolated(
         (xq, yq),

@@ -98,14 +98,18 @@ impl Plane {
         self.c + self.dx * rx + self.dy * ry
     }
 
-    /// The plane at the four lane centres of the quad whose lower-left pixel centre is offset
-    /// (rx[0], ry[0]) from the origin: each lane gets exactly `at`'s c + dx·rx + dy·ry (the
-    /// c + dx·rx shared by the lanes of a column is the same partial sum), in lane arrays the
-    /// compiler can vectorise.
+    /// The plane at four lane centres, lane l offset (rx[l], ry[l]) from the origin: each lane
+    /// gets exactly `at`'s c + dx·rx + dy·ry, lane by lane, which the compiler vectorises.
+    /// (The lanes' offsets are made once per quad and shared by every plane: given the two
+    /// columns' and two rows' offsets instead, each plane spent a dozen instructions
+    /// shuffling them into lanes.)
     #[inline(always)]
-    pub fn at4(&self, rx: [f64; 2], ry: [f64; 2]) -> [f64; 4] {
-        let (a, b) = (self.c + self.dx * rx[0], self.c + self.dx * rx[1]);
-        [a + self.dy * ry[0], b + self.dy * ry[0], a + self.dy * ry[1], b + self.dy * ry[1]]
+    pub fn at4(&self, rx: &[f64; 4], ry: &[f64; 4]) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for l in 0..4 {
+            out[l] = self.c + self.dx * rx[l] + self.dy * ry[l];
+        }
+        out
     }
 }
 

@@ -102,13 +102,13 @@ enum Varyings<'a, const V: usize> {
     Planes(Interpolant<'a, V>),
 }
 
-/// A triangle's varying planes at one quad: the lane offsets from the triangle's origin and
+/// A triangle's varying planes at one quad: each lane's offset from the triangle's origin and
 /// each lane's w = 1 / (1/w plane).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Interpolant<'a, const V: usize> {
     pub planes: &'a [Plane; V],
-    pub rx: [f64; 2],
-    pub ry: [f64; 2],
+    pub rx: [f64; 4],
+    pub ry: [f64; 4],
     pub w: [f64; 4],
     /// Bit k: varying k is flat, its value the plane's c.
     pub flat: u64,
@@ -155,7 +155,7 @@ impl<'a, const V: usize> Quad<'a, V> {
                 if p.flat & (1 << k) != 0 {
                     return [p.planes[k].c as f32; 4];
                 }
-                let v = p.planes[k].at4(p.rx, p.ry);
+                let v = p.planes[k].at4(&p.rx, &p.ry);
                 let w = p.w;
                 [(v[0] * w[0]) as f32, (v[1] * w[1]) as f32, (v[2] * w[2]) as f32, (v[3] * w[3]) as f32]
             }
