@@ -29,14 +29,15 @@ pub fn plane_dist(p: &[f64; 4], plane: usize) -> f64 {
     }
 }
 
-/// Bit k set: the point is outside plane k.
+/// Bit k set: the point is outside plane k (`plane_dist` < 0), the six distances written out
+/// in lane order and the bits gathered without branches.
 #[inline]
 pub fn outcode(p: &[f64; 4]) -> u8 {
+    let w = p[3];
+    let d = [w + p[0], w - p[0], w + p[1], w - p[1], w + p[2], w - p[2]];
     let mut c = 0;
-    for k in 0..6 {
-        if plane_dist(p, k) < 0.0 {
-            c |= 1 << k;
-        }
+    for (k, d) in d.iter().enumerate() {
+        c |= ((*d < 0.0) as u8) << k;
     }
     c
 }

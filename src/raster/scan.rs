@@ -463,7 +463,9 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     // The lanes' places in the tile (a quad never straddles a tile: both are aligned to even
     // coordinates).
     let base = r.local(xq, yq);
-    let at = [base, base + 1, base + TILE, base + TILE + 1];
+    // (Lane l is at base + AT[l]: an array of the four places, built for every quad, was
+    // stored to the stack on every quad though only the stencil and discard paths read it.)
+    const AT: [usize; 4] = [0, 1, TILE, TILE + 1];
     if !FS::DISCARDS {
         let stencil = state.stencil_test && tile.stencil.is_some();
         match tile.depth.as_deref_mut() {
@@ -485,7 +487,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             }
             _ => {
                 for l in 0..4 {
-                    if alive & (1 << l) != 0 && !tile.depth_stencil(at[l], state, tri.front, z[l]) {
+                    if alive & (1 << l) != 0 && !tile.depth_stencil(base + AT[l], state, tri.front, z[l]) {
                         alive &= !(1 << l);
                     }
                 }
@@ -515,7 +517,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
         // bounds check for the four lanes).
         if let Some(col) = tile.color.as_deref_mut() {
             let quad = &mut col[base..base + TILE + 2];
-            let offsets = [0, 1, TILE, TILE + 1];
+            let offsets = AT;
             let opaque = state.color_mask == [true; 4] && colors.iter().all(Option::is_some);
             if opaque && alive == 0xf {
                 // A whole quad (most of a large triangle's): plain stores.
@@ -549,7 +551,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             continue;
         }
         let Some(c) = colors[l] else { continue };
-        let i = at[l];
+        let i = base + AT[l];
         if !tile.depth_stencil(i, state, tri.front, z[l]) {
             continue;
         }
