@@ -193,8 +193,20 @@ impl<const V: usize> Batch<V> {
         let mut offsets = pool::take::<u32>();
         offsets.resize(tx * ty + 1, 0);
         let wide = |b: [i32; 4]| b.map(|c| c as i64);
+        // Each entry's tile when it reaches only one (most of a mesh's), else MANY: the
+        // second pass then files it without finding its tiles again.
+        const MANY: u32 = u32::MAX;
+        let mut single = pool::take::<u32>();
+        single.reserve(entries.len());
         for &(_, b) in entries {
             let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
+            if xs.start() == xs.end() && ys.start() == ys.end() {
+                let t = *ys.start() as usize * tx + *xs.start() as usize;
+                offsets[t + 1] += 1;
+                single.push(t as u32);
+                continue;
+            }
+            single.push(MANY);
             for y in ys {
                 for x in xs.clone() {
                     offsets[y as usize * tx + x as usize + 1] += 1;
@@ -208,7 +220,13 @@ impl<const V: usize> Batch<V> {
         fill.extend_from_slice(&offsets);
         let mut list = pool::take::<u32>();
         list.resize(offsets[tx * ty] as usize, 0);
-        for &(e, b) in entries {
+        for (&(e, b), &one) in entries.iter().zip(&single) {
+            if one != MANY {
+                let t = one as usize;
+                list[fill[t] as usize] = e;
+                fill[t] += 1;
+                continue;
+            }
             let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
             for y in ys {
                 for x in xs.clone() {
@@ -219,6 +237,7 @@ impl<const V: usize> Batch<V> {
             }
         }
         pool::give(fill);
+        pool::give(single);
         Batch { prims, non_finite, binned: entries.len(), offsets, list }
     }
 
