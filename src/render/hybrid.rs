@@ -258,19 +258,23 @@ impl HybridFs<'_> {
         }
         let ls = self.light_specular;
         let dim = 0.6 + shadow;
-        // (A function, not a closure or `array::map`: LLVM does not always inline those, and
-        // then the lanes go through memory.)
+        // (Functions, not closures or `array::map`: LLVM does not always inline those, and
+        // then the lanes go through memory; `diffuse` as a closure stopped being inlined when
+        // the triangle loop grew a path for small triangles.)
         #[inline(always)]
         fn channel(dim: F4, lit: M4, p: F4, ms: f32, ls: f32, diffuse: F4) -> [f32; 4] {
             (dim * (lit.select(p * ms, F4::splat(0.0)) * ls + diffuse)).to_array()
         }
         // vertexColor × surfaceColor (without a texture the product with 1.0 is left out: it
         // is the vertex colour exactly).
-        let diffuse = |k: usize| match &surface {
-            Some(sc) => F4::new(quad.varying(12 + k)) * F4::new(sc[k]),
-            None => F4::new(quad.varying(12 + k)),
-        };
-        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], diffuse(k));
+        #[inline(always)]
+        fn diffuse(quad: &crate::raster::Quad<VARYINGS>, surface: &Option<[[f32; 4]; 3]>, k: usize) -> F4 {
+            match surface {
+                Some(sc) => F4::new(quad.varying(12 + k)) * F4::new(sc[k]),
+                None => F4::new(quad.varying(12 + k)),
+            }
+        }
+        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], diffuse(quad, &surface, k));
         let c = [ch(0), ch(1), ch(2)];
         let lane = |q: usize| [c[0][q], c[1][q], c[2][q], 1.0];
         [lane(0), lane(1), lane(2), lane(3)]
