@@ -660,7 +660,9 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
     // set up in each tile), some pushed outside the frustum, behind the eye or to NaN, against
     // the same triangles with every corner its own vertex (set up once, in assembly). Three
     // grids: 10-pixel cells, 2-pixel cells (the small-triangle coverage masks), and cells
-    // wider than two tiles (records even with shared vertices); one varying flat.
+    // wider than two tiles (records even with shared vertices); one varying flat. (The
+    // unshared corners are shaded in assembly; a third form shares each cell's diagonal and
+    // is shaded before it.)
     for (case, (n, w, h)) in [(12, 96, 80), (60, 150, 120), (4, 420, 300)].into_iter().enumerate() {
         let mut rng = TestRng(17 + case as u64);
         let mut v: Vec<[f32; 8]> = vec![];
@@ -688,6 +690,14 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
         }
         let unshared: Vec<[f32; 8]> = idx.iter().map(|&i| v[i as usize]).collect();
         let seq: Vec<u32> = (0..unshared.len() as u32).collect();
+        // Each cell's two triangles sharing their diagonal's two corners (1.5 indices a
+        // vertex: shaded before assembly, not prepared).
+        let (mut partly, mut pidx) = (vec![], vec![]);
+        for c in idx.chunks(6) {
+            let k = partly.len() as u32;
+            partly.extend([c[0], c[1], c[2], c[5]].map(|i| v[i as usize]));
+            pidx.extend_from_slice(&[k, k + 1, k + 2, k, k + 2, k + 3]);
+        }
         struct Pass;
         impl VertexShader<2> for Pass {
             type Vertex = [f32; 8];
@@ -712,7 +722,10 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
         };
         let (sa, ca, da) = run(&v, &idx);
         let (sb, cb, db) = run(&unshared, &seq);
+        let (sc, cc, dc) = run(&partly, &pidx);
         assert_eq!(sa, sb, "grid {case}");
+        assert_eq!(sa, sc, "grid {case}");
+        assert!(ca == cc && da == dc, "grid {case}: vertices shaded before assembly draw differently");
         assert!(sa.non_finite > 0 && sa.rasterized > 4, "grid {case}: {sa:?}");
         let background = ca.iter().filter(|p| **p == [0, 0, 0, 0]).count();
         assert!(background < w * h / 2, "grid {case}: {background} background pixels");
