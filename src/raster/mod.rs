@@ -107,9 +107,9 @@ fn prefetch<T>(p: &T) {
     prefetch_bytes(p as *const T as *const u8, std::mem::size_of::<T>());
 }
 
-/// Every line a value touches, from that of its first byte to that of its last: a 256-byte
-/// record at an 8-byte boundary spans five, and its enum tag, read first, sits in the fifth.
-/// (For the small prepared vertices the extra line cost more than it saved.)
+/// Every line a value touches, from that of its first byte to that of its last (records are
+/// aligned to lines, `Prim`, so for them these are just their own lines). (For the small
+/// prepared vertices the extra line a misaligned one touches cost more than it saved.)
 #[inline(always)]
 fn prefetch_whole<T>(p: &T) {
     let base = p as *const T as *const u8;
@@ -247,6 +247,10 @@ impl<const V: usize> Batch<V> {
     }
 }
 
+/// A set-up primitive record. Aligned to cache lines: a record is read by a tile that did not
+/// write it, from memory, and a 256-byte one (four varyings) at an 8-byte boundary spanned five
+/// lines instead of four ((a) 3–4 % faster aligned).
+#[repr(align(64))]
 pub(crate) enum Prim<const V: usize> {
     Tri(Tri<V>),
     Line(Line<V>),
