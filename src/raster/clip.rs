@@ -42,6 +42,23 @@ pub fn outcode(p: &[f64; 4]) -> u8 {
     c
 }
 
+/// `outcode` of a vertex shader's f32 clip position (as f64, as `to_clip` widens it), in four
+/// f32 lanes: w + (x, y, z) and w − (x, y, z) rounded to f32 have the sign and the zeroness of
+/// the exact sums (rounding never changes a sign, an f32 sum is zero only when exact, and
+/// overflow keeps the sign), as their f64 forms do, so `< 0` says the same for every finite
+/// input (non-finite positions never get here: assembly drops them first).
+#[inline(always)]
+pub fn outcode_f32(p: &[f32; 4]) -> u8 {
+    use super::lanes::F4;
+    let (v, w) = (F4::new(*p), F4::splat(p[3]));
+    let zero = F4::splat(0.0);
+    // Bits 0–2: x, y, z below −w; the fourth lane (w ± w) is masked off.
+    let (low, high) = ((w + v).lt(zero).bits() & 7, (w - v).lt(zero).bits() & 7);
+    // Plane 2i is x_i ≥ −w, plane 2i + 1 is x_i ≤ w: the three bits spread to even places.
+    const SPREAD: [u8; 8] = [0, 1, 4, 5, 16, 17, 20, 21];
+    SPREAD[low as usize] | SPREAD[high as usize] << 1
+}
+
 /// Sutherland–Hodgman's output never exceeds the input's size plus one per plane.
 pub const MAX_POLY: usize = 9;
 
@@ -135,4 +152,49 @@ pub fn clip_line<const V: usize>(a: ClipVert<V>, b: ClipVert<V>, mask: u8) -> Op
         }
     }
     Some((a, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The f32 lanes' outcode is the f64 one on every finite position: all 4-tuples of
+    /// values at the edges (zeros of both signs, the smallest subnormal, neighbours of 1, the
+    /// largest finite), then random bit patterns.
+    #[test]
+    fn f32_outcode_is_the_f64_outcode() {
+        let m = f32::from_bits(1);
+        let one_up = f32::from_bits(1.0f32.to_bits() + 1);
+        let edge = [0.0, -0.0, m, -m, 1.0, -1.0, one_up, -one_up, 0.5, -2.0, f32::MAX, -f32::MAX, 1e-30, -3e38];
+        let check = |p: [f32; 4]| {
+            assert_eq!(outcode_f32(&p), outcode(&p.map(|c| c as f64)), "{p:?}");
+        };
+        for a in edge {
+            for b in edge {
+                for c in edge {
+                    for d in edge {
+                        check([a, b, c, d]);
+                    }
+                }
+            }
+        }
+        // Random bit patterns, and coordinates within two ulps of ±w (where w ± x cancels).
+        let mut rng = crate::test_rng::XorShift::new(0x000c_0de5);
+        let mut n = 0;
+        while n < 200_000 {
+            let w = f32::from_bits(rng.next_u64() as u32);
+            let mut near = || {
+                let sign = if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 };
+                f32::from_bits((w.abs().to_bits() as i64 + rng.below(5) - 2).max(0) as u32) * sign
+            };
+            let close = [near(), near(), near(), w];
+            let random: [f32; 4] = std::array::from_fn(|_| f32::from_bits(rng.next_u64() as u32));
+            for p in [close, random] {
+                if p.iter().all(|c| c.is_finite()) {
+                    check(p);
+                    n += 1;
+                }
+            }
+        }
+    }
 }

@@ -27,7 +27,7 @@ pub mod texture;
 
 use rayon::prelude::*;
 
-use clip::{ClipVert, clip_line, clip_triangle, outcode};
+use clip::{ClipVert, clip_line, clip_triangle, outcode, outcode_f32};
 use line::Line;
 use scan::TileRect;
 use setup::{Tri, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
@@ -121,12 +121,16 @@ fn prefetch_whole<T>(p: &T) {
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
 /// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
 /// the threads on the kernel's locks). Only capacity is reused, never contents, so nothing
-/// here can change an image. At most `POOL_MAX` buffers are kept.
+/// here can change an image. At most `POOL_MAX` buffers are kept: enough for the three a
+/// chunk of 1,024 primitives keeps until the tiles are done (records, tile offsets, tile
+/// lists) in draws of a million triangles. (With 256, a draw of 100K triangles gave back 294
+/// and the pool dropped the last chunks' records: the next draw grew them again from
+/// nothing, 119 reallocations and 7 M instructions of copying a draw in the benchmark's (a).)
 mod pool {
     use std::any::Any;
     use std::sync::Mutex;
 
-    const POOL_MAX: usize = 256;
+    const POOL_MAX: usize = 4096;
     static POOL: Mutex<Vec<Box<dyn Any + Send>>> = Mutex::new(Vec::new());
 
     /// An empty vector, with the capacity of a returned one of its type if any.
@@ -347,7 +351,7 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
         return PreVertex { finite: false, code: 0, win: None };
     }
     let cv = to_clip(o);
-    let code = outcode(&cv.pos);
+    let code = outcode_f32(&o.position);
     PreVertex { finite: true, code, win: if code == 0 { to_window(&cv, vp) } else { None } }
 }
 
@@ -403,7 +407,7 @@ fn assemble_triangle<const V: usize>(
         return false;
     }
     let cv = [to_clip(tri[0]), to_clip(tri[1]), to_clip(tri[2])];
-    let codes = [outcode(&cv[0].pos), outcode(&cv[1].pos), outcode(&cv[2].pos)];
+    let codes = [outcode_f32(&tri[0].position), outcode_f32(&tri[1].position), outcode_f32(&tri[2].position)];
     if codes[0] & codes[1] & codes[2] != 0 {
         return true;
     }
@@ -576,9 +580,16 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let ntiles = tx * ty;
     let chunk = 1024 * per;
     let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
-        let mut prims = pool::take();
+        let mut prims: Vec<Prim<V>> = pool::take();
         let mut entries = pool::take();
         entries.reserve(idx.len() / per);
+        if pre.is_none() {
+            // Without prepared vertices every primitive drawn is a record, and a clipped
+            // triangle can make several: room for an eighth more (a chunk of (a)'s 1,024
+            // makes up to 1,026, and growing past a pooled buffer's capacity copied it).
+            let n = idx.len() / per;
+            prims.reserve(n + n / 8);
+        }
         let mut out = Assembled { prims: &mut prims, entries: &mut entries };
         let mut bad = 0;
         for (k, p) in idx.chunks_exact(per).enumerate() {

@@ -287,7 +287,11 @@ pub fn setup_geometry<const V: usize>(
     // same triangle gives the same setup whatever its winding or first vertex. (References
     // are reordered, not the vertices: with their varyings they are large.)
     let v = if a2 < 0 { [v[0], v[2], v[1]] } else { v };
-    let first = (0..3).min_by_key(|&i| (v[i].y, v[i].x)).unwrap_or(0);
+    // (The first lowest, as `min_by_key` gives it, written out: the iterator was a call a
+    // triangle.)
+    let below = |i: usize, j: usize| (v[i].y, v[i].x) < (v[j].y, v[j].x);
+    let low01 = if below(1, 0) { 1 } else { 0 };
+    let first = if below(2, low01) { 2 } else { low01 };
     let v = [v[first], v[(first + 1) % 3], v[(first + 2) % 3]];
     let area = a2.abs();
 
