@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use clip::{ClipVert, clip_line, clip_triangle, outcode, outcode_f32};
 use line::Line;
 use scan::TileRect;
-use setup::{Tri, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
+use setup::{Tri, TriRecord, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
 pub use shader::{Fragment, FragmentShader, NoColor, Quad, VertexShader, VsOut};
 pub use state::{
     CompareFunc, CullFace, FrontFace, PolygonMode, PolygonOffset, RasterState, Rect, StencilFace, StencilOp, Viewport,
@@ -156,10 +156,10 @@ mod pool {
 }
 
 /// A chunk of primitives with its per-tile lists in CSR form. A list entry is either a set-up
-/// record (`RECORD` | its index in `prims`) or a triangle of the draw set up in the tile
-/// itself (its number in the index list: see `Binned`).
+/// record (`RECORD` | its kind | its index in `records`) or a triangle of the draw set up in
+/// the tile itself (its number in the index list: see `Binned`).
 struct Batch<const V: usize> {
-    prims: Vec<Prim<V>>,
+    records: Records<V>,
     non_finite: usize,
     /// Primitives binned (records and triangles set up in the tile).
     binned: usize,
@@ -172,8 +172,13 @@ struct Batch<const V: usize> {
 const TILE_BITS: u32 = TILE.trailing_zeros();
 const _: () = assert!(1 << TILE_BITS == TILE);
 
-/// A tile-list entry with this bit set is a record in `Batch::prims`.
+/// A tile-list entry with this bit set is a record in `Batch::records`; of a line (`LINE`),
+/// of a triangle too wide for a `TriRecord` (`WIDE`), else a `TriRecord`; the bits below
+/// `KIND` are its index in that kind's array.
 const RECORD: u32 = 1 << 31;
+const LINE: u32 = 1 << 30;
+const WIDE: u32 = 1 << 29;
+const KIND: u32 = RECORD | LINE | WIDE;
 
 /// Triangles whose pixel box reaches at most this many tiles are binned by their box alone
 /// and set up by each tile that draws them, from the prepared vertices: the same function on
@@ -193,7 +198,7 @@ impl<const V: usize> Batch<V> {
         (bx0..=bx1, by0..=by1)
     }
 
-    fn bin(prims: Vec<Prim<V>>, entries: &[Binned], non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
+    fn bin(records: Records<V>, entries: &[Binned], non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
         let mut offsets = pool::take::<u32>();
         offsets.resize(tx * ty + 1, 0);
         let wide = |b: [i32; 4]| b.map(|c| c as i64);
@@ -242,7 +247,7 @@ impl<const V: usize> Batch<V> {
         }
         pool::give(fill);
         pool::give(single);
-        Batch { prims, non_finite, binned: entries.len(), offsets, list }
+        Batch { records, non_finite, binned: entries.len(), offsets, list }
     }
 
     #[inline]
@@ -251,21 +256,73 @@ impl<const V: usize> Batch<V> {
     }
 }
 
-/// A set-up primitive record. Aligned to cache lines: a record is read by a tile that did not
-/// write it, from memory, and a 256-byte one (four varyings) at an 8-byte boundary spanned five
-/// lines instead of four ((a) 3–4 % faster aligned).
-#[repr(align(64))]
-pub(crate) enum Prim<const V: usize> {
-    Tri(Tri<V>),
-    Line(Line<V>),
+/// A chunk's set-up primitive records, one array per kind (`RECORD`'s bits say which). A
+/// triangle's record is aligned to cache lines (`TriRecord`): it is read by a tile that did
+/// not write it, from memory; a 256-byte record at an 8-byte boundary spanned five lines
+/// instead of four ((a) 3–4 % faster aligned), and a `TriRecord` of four varyings is three.
+struct Records<const V: usize> {
+    tris: Vec<TriRecord<V>>,
+    wide: Vec<Tri<V>>,
+    lines: Vec<Line<V>>,
 }
 
-impl<const V: usize> Prim<V> {
-    fn bbox(&self) -> [i32; 4] {
+/// One record, as a tile draws it.
+enum Record<'a, const V: usize> {
+    Tri(&'a TriRecord<V>),
+    Wide(&'a Tri<V>),
+    Line(&'a Line<V>),
+}
+
+impl<const V: usize> Records<V> {
+    fn take() -> Records<V> {
+        Records { tris: pool::take(), wide: pool::take(), lines: pool::take() }
+    }
+
+    fn give(self) {
+        pool::give(self.tris);
+        pool::give(self.wide);
+        pool::give(self.lines);
+    }
+
+    /// Appends a triangle's record and its list entry.
+    #[inline(always)]
+    fn push_tri(&mut self, t: Tri<V>, entries: &mut Vec<Binned>) {
+        if let Some(r) = TriRecord::of(&t) {
+            entries.push((RECORD | self.tris.len() as u32, r.bbox));
+            self.tris.push(r);
+        } else {
+            entries.push((RECORD | WIDE | self.wide.len() as u32, t.geom.bbox));
+            self.wide.push(t);
+        }
+    }
+
+    /// Appends a line's record and its list entry.
+    fn push_line(&mut self, l: Line<V>, entries: &mut Vec<Binned>) {
         let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
-        match self {
-            Prim::Tri(t) => t.geom.bbox,
-            Prim::Line(l) => l.bbox.map(small),
+        entries.push((RECORD | LINE | self.lines.len() as u32, l.bbox.map(small)));
+        self.lines.push(l);
+    }
+
+    /// The record of list entry `e` (`RECORD` set).
+    #[inline(always)]
+    fn get(&self, e: u32) -> Record<'_, V> {
+        let i = (e & !KIND) as usize;
+        if e & LINE != 0 {
+            Record::Line(&self.lines[i])
+        } else if e & WIDE != 0 {
+            Record::Wide(&self.wide[i])
+        } else {
+            Record::Tri(&self.tris[i])
+        }
+    }
+
+    /// Asks for every cache line of entry `e`'s record (a hint only).
+    #[inline(always)]
+    fn prefetch(&self, e: u32) {
+        match self.get(e) {
+            Record::Tri(r) => prefetch_whole(r),
+            Record::Wide(t) => prefetch_whole(t),
+            Record::Line(l) => prefetch_whole(l),
         }
     }
 }
@@ -276,13 +333,6 @@ fn tiles_reached(b: [i32; 4]) -> i64 {
     let tile = |c: i64| floor_div_pow2(c, TILE_BITS);
     let span = |lo: i32, hi: i32| tile(hi as i64 - 1) - tile(lo as i64) + 1;
     span(b[0], b[2]) * span(b[1], b[3])
-}
-
-/// Appends a primitive record and its list entry.
-#[inline(always)]
-fn push_record<const V: usize>(p: Prim<V>, prims: &mut Vec<Prim<V>>, entries: &mut Vec<Binned>) {
-    entries.push((RECORD | prims.len() as u32, p.bbox()));
-    prims.push(p);
 }
 
 /// Whether a clip position has no NaN or infinity (all four tested, without an early exit:
@@ -357,14 +407,18 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
 
 /// Where assembly puts what it makes: records, and the list entries in submission order.
 struct Assembled<'a, const V: usize> {
-    prims: &'a mut Vec<Prim<V>>,
+    records: &'a mut Records<V>,
     entries: &'a mut Vec<Binned>,
 }
 
 impl<const V: usize> Assembled<'_, V> {
     #[inline(always)]
-    fn push(&mut self, p: Prim<V>) {
-        push_record(p, self.prims, self.entries);
+    fn push_tri(&mut self, t: Tri<V>) {
+        self.records.push_tri(t, self.entries);
+    }
+
+    fn push_line(&mut self, l: Line<V>) {
+        self.records.push_line(l, self.entries);
     }
 }
 
@@ -398,7 +452,7 @@ fn assemble_triangle<const V: usize>(
                 setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp)
             {
                 t.set_flat(flat_mask, &flat);
-                out.push(Prim::Tri(t));
+                out.push_tri(t);
             }
             return true;
         }
@@ -423,7 +477,7 @@ fn assemble_triangle<const V: usize>(
         };
         if let Some(mut t) = setup_triangle([&a, &b, &c], state.cull, state.front_face, state.polygon_offset, clamp) {
             t.set_flat(flat_mask, &flat);
-            out.push(Prim::Tri(t));
+            out.push_tri(t);
         }
         return true;
     }
@@ -449,7 +503,7 @@ fn assemble_triangle<const V: usize>(
                 if let Some(mut t) = setup_triangle(fan, CullFace::None, FrontFace::Ccw, state.polygon_offset, clamp) {
                     t.geom.front = front;
                     t.set_flat(flat_mask, &flat);
-                    out.push(Prim::Tri(t));
+                    out.push_tri(t);
                 }
             }
         }
@@ -475,7 +529,7 @@ fn assemble_triangle<const V: usize>(
                     && let (Some(wa), Some(wb)) = (to_window(&a, &state.viewport), to_window(&b, &state.viewport))
                     && let Some(l) = Line::new(wa, wb, flat, front, z_offset, clamp)
                 {
-                    out.push(Prim::Line(l));
+                    out.push_line(l);
                 }
             }
         }
@@ -498,7 +552,7 @@ fn assemble_line<const V: usize>(
         && let (Some(wa), Some(wb)) = (to_window(&a, &state.viewport), to_window(&b, &state.viewport))
         && let Some(l) = Line::new(wa, wb, seg[1].varyings, true, 0.0, clamp)
     {
-        out.push(Prim::Line(l));
+        out.push_line(l);
     }
     true
 }
@@ -580,7 +634,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let ntiles = tx * ty;
     let chunk = 1024 * per;
     let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
-        let mut prims: Vec<Prim<V>> = pool::take();
+        let mut records = Records::take();
         let mut entries = pool::take();
         entries.reserve(idx.len() / per);
         if pre.is_none() {
@@ -588,9 +642,9 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             // triangle can make several: room for an eighth more (a chunk of (a)'s 1,024
             // makes up to 1,026, and growing past a pooled buffer's capacity copied it).
             let n = idx.len() / per;
-            prims.reserve(n + n / 8);
+            records.tris.reserve(n + n / 8);
         }
-        let mut out = Assembled { prims: &mut prims, entries: &mut entries };
+        let mut out = Assembled { records: &mut records, entries: &mut entries };
         let mut bad = 0;
         for (k, p) in idx.chunks_exact(per).enumerate() {
             // Numbers at or above RECORD are never set up in a tile (see assemble_triangle).
@@ -624,7 +678,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 bad += 1;
             }
         }
-        let batch = Batch::bin(prims, &entries, bad, tx, ty);
+        let batch = Batch::bin(records, &entries, bad, tx, ty);
         pool::give(entries);
         batch
     };
@@ -640,7 +694,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     };
     let recycle = |batches: Vec<Batch<V>>, outs, pre| {
         for b in batches {
-            pool::give(b.prims);
+            b.records.give();
             pool::give(b.offsets);
             pool::give(b.list);
         }
@@ -665,9 +719,13 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // One list entry drawn into its tile: a record, or a triangle set up here.
     let draw_entry = |tile: &mut target::TileMut, r: &TileRect, b: &Batch<V>, e: u32| {
         if e & RECORD != 0 {
-            match &b.prims[(e & !RECORD) as usize] {
-                Prim::Tri(tri) => scan::raster_triangle(isa, tile, r, tri, state, fs, flat),
-                Prim::Line(l) => line::raster_line(tile, r, l, state, fs, flat),
+            match b.records.get(e) {
+                Record::Tri(rec) => {
+                    let geom = rec.geom();
+                    scan::raster_triangle_with(isa, tile, r, &geom, &rec.var_w, state, fs, flat);
+                }
+                Record::Wide(tri) => scan::raster_triangle(isa, tile, r, tri, state, fs, flat),
+                Record::Line(l) => line::raster_line(tile, r, l, state, fs, flat),
             }
             return;
         }
@@ -699,7 +757,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 for (k, &e) in list.iter().enumerate() {
                     if let Some(&next) = list.get(k + 4) {
                         if next & RECORD != 0 {
-                            prefetch_whole(&b.prims[(next & !RECORD) as usize]);
+                            b.records.prefetch(next);
                         } else {
                             for v in corners(next) {
                                 prefetch(&pre[v]);
@@ -717,7 +775,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             let mut ahead = entries().skip(4);
             for (b, e) in entries() {
                 if let Some((nb, next)) = ahead.next() {
-                    prefetch_whole(&nb.prims[(next & !RECORD) as usize]);
+                    nb.records.prefetch(next);
                 }
                 draw_entry(&mut tile, &r, b, e);
             }

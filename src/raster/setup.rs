@@ -271,6 +271,97 @@ fn plane_of(f0: f64, f1: f64, f2: f64, d: [f64; 4], inv_d: f64) -> Plane {
     Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d }
 }
 
+/// The edge functions (a, b, c + bias) of a counter-clockwise triangle of snapped vertices in
+/// canonical order (`TriGeom`'s), shared by setup and `TriRecord::geom`, so that a record
+/// gives back the setup's integers.
+#[inline(always)]
+fn edge_functions(v: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3]) {
+    let mut ea = [0i64; 3];
+    let mut eb = [0i64; 3];
+    let mut ec = [0i64; 3];
+    for i in 0..3 {
+        let (p, q) = (v[i], v[(i + 1) % 3]);
+        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+        ea[i] = -dy;
+        eb[i] = dx;
+        ec[i] = dy * p[0] - dx * p[1];
+        // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
+        // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
+        // (Computed without branches: the direction of a mesh's edges is anyone's guess.)
+        let inclusive = (dy < 0) | ((dy == 0) & (dx < 0));
+        ec[i] -= !inclusive as i64;
+    }
+    (ea, eb, ec)
+}
+
+/// A snapped vertex in pixels (exact: a multiple of 1/SUB far below 2^53).
+#[inline(always)]
+fn origin_of(v: [i64; 2]) -> [f64; 2] {
+    let s = SUB as f64;
+    [v[0] as f64 / s, v[1] as f64 / s]
+}
+
+/// A set-up triangle as assembly stores it for the tiles: `Tri` with its canonical vertices'
+/// snapped coordinates (i32) in place of the edge functions and the origin, which `geom`
+/// makes again from them by setup's own functions. 64 bytes fewer than `Tri`: a record of
+/// four varyings is three cache lines instead of four, and records are what a draw of
+/// unshared triangles writes out and its tiles read back (for a triangle of (a), four lines
+/// of records to a dozen pixels). A triangle whose coordinates do not fit i32 (a viewport
+/// millions of pixels wide) keeps its `Tri`.
+#[derive(Clone, Copy, Debug)]
+#[repr(align(64))]
+pub struct TriRecord<const V: usize> {
+    pub xy: [[i32; 2]; 3],
+    pub bbox: [i32; 4],
+    pub front: bool,
+    pub z: Plane,
+    pub inv_w: Plane,
+    pub var_w: [Plane; V],
+}
+
+// Three lines with four varyings (a `Tri` is four).
+const _: () = assert!(std::mem::size_of::<TriRecord<4>>() == 192);
+
+impl<const V: usize> TriRecord<V> {
+    /// The record of `t`, None when a coordinate does not fit i32.
+    #[inline(always)]
+    pub fn of(t: &Tri<V>) -> Option<TriRecord<V>> {
+        let g = &t.geom;
+        // Vertex 0 from the origin (exactly its coordinates over SUB), then each next one
+        // along its edge: vertex i + 1 = vertex i + (b_i, −a_i).
+        let s = SUB as f64;
+        let v0 = [(g.origin[0] * s) as i64, (g.origin[1] * s) as i64];
+        let v1 = [v0[0] + g.eb[0], v0[1] - g.ea[0]];
+        let v2 = [v1[0] + g.eb[1], v1[1] - g.ea[1]];
+        let small = |v: [i64; 2]| Some([i32::try_from(v[0]).ok()?, i32::try_from(v[1]).ok()?]);
+        Some(TriRecord {
+            xy: [small(v0)?, small(v1)?, small(v2)?],
+            bbox: g.bbox,
+            front: g.front,
+            z: g.z,
+            inv_w: g.inv_w,
+            var_w: t.var_w,
+        })
+    }
+
+    /// The setup's `TriGeom` (the same integers and planes).
+    #[inline(always)]
+    pub fn geom(&self) -> TriGeom {
+        let v = self.xy.map(|[x, y]| [x as i64, y as i64]);
+        let (ea, eb, ec) = edge_functions(v);
+        TriGeom {
+            ea,
+            eb,
+            ec,
+            bbox: self.bbox,
+            origin: origin_of(v[0]),
+            z: self.z,
+            inv_w: self.inv_w,
+            front: self.front,
+        }
+    }
+}
+
 /// `setup_triangle` without the varyings' planes, and what computes them: the rasterizer
 /// computes them only for a triangle some fragment of which survives the early tests (the
 /// same planes, later).
@@ -295,24 +386,10 @@ pub fn setup_geometry<const V: usize>(
     let v = [v[first], v[(first + 1) % 3], v[(first + 2) % 3]];
     let area = a2.abs();
 
-    let mut ea = [0i64; 3];
-    let mut eb = [0i64; 3];
-    let mut ec = [0i64; 3];
-    for i in 0..3 {
-        let (p, q) = (&v[i], &v[(i + 1) % 3]);
-        let (dx, dy) = (q.x - p.x, q.y - p.y);
-        ea[i] = -dy;
-        eb[i] = dx;
-        ec[i] = dy * p.x - dx * p.y;
-        // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
-        // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
-        // (Computed without branches: the direction of a mesh's edges is anyone's guess.)
-        let inclusive = (dy < 0) | ((dy == 0) & (dx < 0));
-        ec[i] -= !inclusive as i64;
-    }
+    let (ea, eb, ec) = edge_functions([[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]]);
 
     let s = SUB as f64;
-    let (x0, y0) = (v[0].x as f64 / s, v[0].y as f64 / s);
+    let [x0, y0] = origin_of([v[0].x, v[0].y]);
     let (x1, y1) = ((v[1].x - v[0].x) as f64 / s, (v[1].y - v[0].y) as f64 / s);
     let (x2, y2) = ((v[2].x - v[0].x) as f64 / s, (v[2].y - v[0].y) as f64 / s);
     let inv_d = (s * s) / area as f64;
@@ -1034,6 +1111,46 @@ mod tests {
             assert!(t.mask_rows(y0, rows, xlo, xlo + MASK_COLUMNS + 1).is_none(), "too wide a window");
         }
         assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
+    }
+
+    /// A record gives back its triangle's setup, integer for integer and bit for bit, over
+    /// both windings, every first vertex, negative coordinates and the i32 limits; a
+    /// coordinate past them keeps the `Tri` (no record).
+    #[test]
+    fn records_give_back_the_setup() {
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = move |n: i64| rng.below(n);
+        let geom_bits = |g: &TriGeom| {
+            let p = |p: &Plane| [p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()];
+            (g.ea, g.eb, g.ec, g.bbox, g.origin.map(f64::to_bits), p(&g.z), p(&g.inv_w), g.front)
+        };
+        let (mut kept, mut wide) = (0, 0);
+        for case in 0..20_000 {
+            let vert = |x: i64, y: i64, z: f64| WinVert::<2> { x, y, z, inv_w: 1.0 / (1.0 + z), var_w: [z, -z] };
+            let far = [1i64 << 8, 1 << 20, 1 << 31, 1 << 33][case % 4];
+            let base = if case % 4 == 2 { i32::MAX as i64 - far / 2 } else { 0 };
+            let mut c = || base + rnd(2 * far) - far;
+            let v = [vert(c(), c(), 0.25), vert(c(), c(), 0.5), vert(c(), c(), 0.75)];
+            let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
+            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp) else {
+                continue;
+            };
+            let fits = v.iter().all(|p| i32::try_from(p.x).is_ok() && i32::try_from(p.y).is_ok());
+            match TriRecord::of(&t) {
+                Some(r) => {
+                    assert!(fits, "case {case}: a record of coordinates past i32");
+                    assert_eq!(geom_bits(&r.geom()), geom_bits(&t.geom), "case {case}");
+                    let planes = |p: &[Plane; 2]| p.map(|p| [p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()]);
+                    assert_eq!(planes(&r.var_w), planes(&t.var_w), "case {case}");
+                    kept += 1;
+                }
+                None => {
+                    assert!(!fits, "case {case}: no record of coordinates inside i32");
+                    wide += 1;
+                }
+            }
+        }
+        assert!(kept > 8_000 && wide > 4_000, "{kept} records, {wide} kept as Tri");
     }
 
     /// The walk's arithmetic on its own: q after j steps is ⌊(m + j·dm)/d⌋ exactly, including
