@@ -397,6 +397,50 @@ fn huge_coordinates_are_clipped_to_the_analytic_coverage() {
     }
 }
 
+/// A triangle whose snapped window coordinates do not fit i32 (a viewport ten million pixels
+/// wide, the widest accepted, placed so that the target sees one corner of it) keeps its full
+/// setup as its record instead of a compact one: its edge through the target covers exactly
+/// the pixel centres on its side, found from the vertices' own window coordinates (centres
+/// within 0.01 pixel of the edge, where snapping could decide, are not checked).
+#[test]
+fn triangles_past_i32_window_coordinates_cover_analytically() {
+    let (w, h) = (64, 64);
+    let vp = Viewport { x: -9.9e6, y: -9.9e6, width: 1e7, height: 1e7 };
+    let mut st = incr_state(w, h);
+    st.viewport = vp;
+    let clip = |xw: f64, yw: f64| {
+        [((xw - vp.x) / vp.width * 2.0 - 1.0) as f32, ((yw - vp.y) / vp.height * 2.0 - 1.0) as f32, 0.0, 1.0]
+    };
+    // The edge a → b runs along y = x/2 + 10.3 through the target; c is far above it, so in
+    // the target the triangle is the half-plane above the edge.
+    let (a, b, c) = (clip(-9.9e6, -4.95e6 + 10.3), clip(9.0e4, 4.5e4 + 10.3), clip(-9.9e6, 9.0e4));
+    let window = |p: [f32; 4]| {
+        let (xn, yn) = (p[0] as f64, p[1] as f64);
+        ((xn + 1.0) * 0.5 * vp.width + vp.x, (yn + 1.0) * 0.5 * vp.height + vp.y)
+    };
+    let ((ax, ay), (bx, by)) = (window(a), window(b));
+    assert!(ax * 256.0 < i32::MIN as f64, "the far vertex must lie past i32 in sub-pixels");
+    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+    let verts = [(a, 0.0), (b, 0.0), (c, 0.0)];
+    draw(&mut fb, &st, &ClipVs, &NoColor, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+    let s = fb.read_stencil();
+    let len = ((bx - ax).powi(2) + (by - ay).powi(2)).sqrt();
+    let (mut checked, mut covered) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+            let d = ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) / len;
+            if d.abs() < 0.01 {
+                continue;
+            }
+            checked += 1;
+            covered += (d > 0.0) as usize;
+            assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y}): {d} from the edge");
+        }
+    }
+    assert!(checked > 4000 && covered > 1000 && covered < 3500, "checked {checked}, covered {covered}");
+}
+
 #[test]
 fn degenerate_and_non_finite_are_dropped() {
     let (w, h) = (16, 16);
