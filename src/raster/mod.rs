@@ -637,10 +637,10 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         let mut records = Records::take();
         let mut entries = pool::take();
         entries.reserve(idx.len() / per);
-        if pre.is_none() {
-            // Without prepared vertices every primitive drawn is a record, and a clipped
-            // triangle can make several: room for an eighth more (a chunk of (a)'s 1,024
-            // makes up to 1,026, and growing past a pooled buffer's capacity copied it).
+        if pre.is_none() && topology == Topology::Triangles && state.polygon_mode == state::PolygonMode::Fill {
+            // Without prepared vertices every filled triangle drawn is a record, and a clipped
+            // one can make several: room for an eighth more (a chunk of (a)'s 1,024 makes up
+            // to 1,026, and growing past a pooled buffer's capacity copied it).
             let n = idx.len() / per;
             records.tris.reserve(n + n / 8);
         }
