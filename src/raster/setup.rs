@@ -287,9 +287,11 @@ fn edge_functions(v: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3]) {
         ec[i] = dy * p[0] - dx * p[1];
         // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
         // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
-        // (Computed without branches: the direction of a mesh's edges is anyone's guess.)
-        let inclusive = (dy < 0) | ((dy == 0) & (dx < 0));
-        ec[i] -= !inclusive as i64;
+        // That is (dy, dx) < (0, 0) in lexicographic order, i.e. for integers
+        // dy + (dx < 0 ? −1 : 0) < 0, computed with shifts: an exclusive edge's c is lowered
+        // by one. (Without branches or flags: the direction of a mesh's edges is anyone's guess.)
+        let key = dy + (dx >> 63);
+        ec[i] -= 1 + (key >> 63);
     }
     (ea, eb, ec)
 }
@@ -1111,6 +1113,23 @@ mod tests {
             assert!(t.mask_rows(y0, rows, xlo, xlo + MASK_COLUMNS + 1).is_none(), "too wide a window");
         }
         assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
+    }
+
+    /// The tie rule's bias from shifts is the rule as written: an edge is inclusive iff it runs
+    /// downwards, or exactly right-to-left — over all sign cases and the largest deltas.
+    #[test]
+    fn tie_bias_is_top_left() {
+        let big = 1i64 << 48;
+        let ds = [-big, -(big - 1), -257, -2, -1, 0, 1, 2, 257, big - 1, big];
+        for dx in ds {
+            for dy in ds {
+                let v = [[5, 7], [5 + dx, 7 + dy], [5 + dx + 3, 7 + dy - 9]];
+                let (_, _, ec) = edge_functions(v);
+                let exact = dy * v[0][0] - dx * v[0][1];
+                let inclusive = dy < 0 || (dy == 0 && dx < 0);
+                assert_eq!(ec[0], exact - !inclusive as i64, "dx {dx}, dy {dy}");
+            }
+        }
     }
 
     /// A record gives back its triangle's setup, integer for integer and bit for bit, over
