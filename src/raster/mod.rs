@@ -107,8 +107,9 @@ fn prefetch<T>(p: &T) {
     prefetch_bytes(p as *const T as *const u8, std::mem::size_of::<T>());
 }
 
-/// Every line a value touches, from that of its first byte to that of its last (records are
-/// aligned to lines, `Prim`, so for them these are just their own lines). (For the small
+/// Every line a value touches, from that of its first byte to that of its last (triangle
+/// records are aligned to lines, `TriRecord`, so for them these are just their own lines;
+/// line records and the rare full `Tri` are not, and may touch one line more). (For the small
 /// prepared vertices the extra line a misaligned one touches cost more than it saved.)
 #[inline(always)]
 fn prefetch_whole<T>(p: &T) {
