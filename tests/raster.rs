@@ -756,23 +756,28 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
                 Some([f.varyings[0], f.varyings[1], f.frag_coord[2], 1.0])
             }
         }
-        let mut st = RasterState::new(w, h).with_depth(CompareFunc::LessEqual, true);
-        st.cull = CullFace::Back;
-        st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 2.0 });
-        let run = |verts: &[[f32; 8]], ix: &[u32]| {
-            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-            let stats = draw(&mut fb, &st, &Pass, &Show, verts, ix, Topology::Triangles, Exec::Parallel).unwrap();
-            (stats, fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
-        };
-        let (sa, ca, da) = run(&v, &idx);
-        let (sb, cb, db) = run(&unshared, &seq);
-        let (sc, cc, dc) = run(&partly, &pidx);
-        assert_eq!(sa, sb, "grid {case}");
-        assert_eq!(sa, sc, "grid {case}");
-        assert!(ca == cc && da == dc, "grid {case}: vertices shaded before assembly draw differently");
-        assert!(sa.non_finite > 0 && sa.rasterized > 4, "grid {case}: {sa:?}");
-        let background = ca.iter().filter(|p| **p == [0, 0, 0, 0]).count();
-        assert!(background < w * h / 2, "grid {case}: {background} background pixels");
-        assert!(ca == cb && da == db, "grid {case}: shared and unshared vertices draw differently");
+        // With polygon offset and without: without, the unshared corners are set up four
+        // triangles at a time in lanes (setup_lanes.rs) — every four of a grid with a bad
+        // vertex refused and set up one by one.
+        for offset in [Some(PolygonOffset { factor: 1.0, units: 2.0 }), None] {
+            let mut st = RasterState::new(w, h).with_depth(CompareFunc::LessEqual, true);
+            st.cull = CullFace::Back;
+            st.polygon_offset = offset;
+            let run = |verts: &[[f32; 8]], ix: &[u32]| {
+                let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+                let stats = draw(&mut fb, &st, &Pass, &Show, verts, ix, Topology::Triangles, Exec::Parallel).unwrap();
+                (stats, fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+            };
+            let (sa, ca, da) = run(&v, &idx);
+            let (sb, cb, db) = run(&unshared, &seq);
+            let (sc, cc, dc) = run(&partly, &pidx);
+            assert_eq!(sa, sb, "grid {case}");
+            assert_eq!(sa, sc, "grid {case}");
+            assert!(ca == cc && da == dc, "grid {case}: vertices shaded before assembly draw differently");
+            assert!(sa.non_finite > 0 && sa.rasterized > 4, "grid {case}: {sa:?}");
+            let background = ca.iter().filter(|p| **p == [0, 0, 0, 0]).count();
+            assert!(background < w * h / 2, "grid {case}: {background} background pixels");
+            assert!(ca == cb && da == db, "grid {case}: shared and unshared vertices draw differently");
+        }
     }
 }

@@ -20,6 +20,7 @@ pub mod lanes;
 pub mod line;
 pub mod scan;
 pub mod setup;
+mod setup_lanes;
 pub mod shader;
 pub mod state;
 pub mod target;
@@ -421,6 +422,13 @@ impl<const V: usize> Assembled<'_, V> {
     fn push_line(&mut self, l: Line<V>) {
         self.records.push_line(l, self.entries);
     }
+
+    /// Appends a finished triangle record (the lanes' setup) and its list entry.
+    #[inline(always)]
+    fn push_record(&mut self, r: TriRecord<V>) {
+        self.entries.push((RECORD | self.records.tris.len() as u32, r.bbox));
+        self.records.tris.push(r);
+    }
 }
 
 /// The triangle numbered `tri_no` in the draw; `pre` are its prepared vertices when the draw
@@ -634,6 +642,12 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let chunk = 1024 * per;
+    // Triangles shaded where used, filled, without offset: the lanes' cases (setup_lanes.rs).
+    let lanes = in_assembly
+        && topology == Topology::Triangles
+        && state.polygon_mode == state::PolygonMode::Fill
+        && state.polygon_offset.is_none();
+    let isa = isa::Isa::current();
     let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
         let mut records = Records::take();
         let mut entries = pool::take();
@@ -647,7 +661,15 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         }
         let mut out = Assembled { records: &mut records, entries: &mut entries };
         let mut bad = 0;
-        for (k, p) in idx.chunks_exact(per).enumerate() {
+        // Four at a time in lanes where they are the common case (setup_lanes.rs); a four
+        // the lanes refuse, and the chunk's last few, go one by one below.
+        let mut first = 0;
+        if lanes {
+            let n = idx.len() / 12 * 12;
+            bad += setup_lanes::assemble_fours(isa, vs, vertices, &idx[..n], c * (chunk / per), state, clamp, &mut out);
+            first = idx.len() / 12 * 4;
+        }
+        for (k, p) in idx.chunks_exact(per).enumerate().skip(first) {
             // Numbers at or above RECORD are never set up in a tile (see assemble_triangle).
             let tri_no = u32::try_from(c * (chunk / per) + k).unwrap_or(RECORD);
             // The corners' vertex outputs: shaded here (`in_assembly`), or step 1's.
@@ -716,7 +738,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         let i = &indices[3 * n as usize..3 * n as usize + 3];
         [i[0] as usize, i[1] as usize, i[2] as usize]
     };
-    let isa = isa::Isa::current();
     // One list entry drawn into its tile: a record, or a triangle set up here.
     let draw_entry = |tile: &mut target::TileMut, r: &TileRect, b: &Batch<V>, e: u32| {
         if e & RECORD != 0 {

@@ -52,7 +52,20 @@ pub struct WinVert<const V: usize> {
 
 /// Largest |window coordinate| accepted: beyond it the vertex is dropped rather than risking
 /// i64 overflow in the edge functions (clipping keeps real geometry far inside it).
-const MAX_WINDOW: f64 = (1u64 << 40) as f64;
+pub(crate) const MAX_WINDOW: f64 = (1u64 << 40) as f64;
+
+/// A window coordinate (|xw| < MAX_WINDOW, checked by the caller) snapped to sub-pixels:
+/// round-half-even of xw·SUB, below 2^48 in magnitude, so `round_ties_even`'s first branch
+/// is the one taken and the integer conversion cannot saturate (one instruction, not the
+/// saturating conversion's compare-and-select sequence).
+#[inline(always)]
+pub(crate) fn snap(xw: f64) -> i64 {
+    const M: f64 = 6_755_399_441_055_744.0;
+    let r = (xw * SUB as f64 + M) - M;
+    debug_assert!(r.abs() < (1u64 << 48) as f64, "snap of {xw} outside the window limit");
+    // SAFETY: |xw| < 2^40, so r is an integer below 2^48 in magnitude: finite, inside i64.
+    unsafe { r.to_int_unchecked::<i64>() }
+}
 
 /// Perspective divide and viewport transform (GL 4.6 §13.8.1); depth range [0, 1]:
 /// z_w = 0.5·z_ndc + 0.5. Returns None for w ≤ 0 or non-finite results (degenerate after
@@ -74,13 +87,7 @@ pub fn to_window<const V: usize>(c: &ClipVert<V>, vp: &Viewport) -> Option<WinVe
     for k in 0..V {
         var_w[k] = c.var[k] * inv_w;
     }
-    Some(WinVert {
-        x: round_ties_even(xw * SUB as f64) as i64,
-        y: round_ties_even(yw * SUB as f64) as i64,
-        z: zw,
-        inv_w,
-        var_w,
-    })
+    Some(WinVert { x: snap(xw), y: snap(yw), z: zw, inv_w, var_w })
 }
 
 /// An attribute plane f(x, y) = c + dx·(x − x0) + dy·(y − y0), with (x, y) a pixel centre and
@@ -189,15 +196,22 @@ pub fn coverage<const V: usize>(
     front_face: FrontFace,
     clamp: [i64; 4],
 ) -> Option<Coverage> {
-    let a2 = area2(v[0], v[1], v[2]);
+    coverage_xy([[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]], cull, front_face, clamp)
+}
+
+/// `coverage` from the snapped coordinates alone (what it reads of the vertices; the lane
+/// setup, setup_lanes.rs, has them without `WinVert`s).
+#[inline(always)]
+pub fn coverage_xy(v: [[i64; 2]; 3], cull: CullFace, front_face: FrontFace, clamp: [i64; 4]) -> Option<Coverage> {
+    let a2 = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]);
     let (culled, front) = is_culled(a2, cull, front_face);
     if culled {
         return None;
     }
-    let xmin = v[0].x.min(v[1].x).min(v[2].x);
-    let xmax = v[0].x.max(v[1].x).max(v[2].x);
-    let ymin = v[0].y.min(v[1].y).min(v[2].y);
-    let ymax = v[0].y.max(v[1].y).max(v[2].y);
+    let xmin = v[0][0].min(v[1][0]).min(v[2][0]);
+    let xmax = v[0][0].max(v[1][0]).max(v[2][0]);
+    let ymin = v[0][1].min(v[1][1]).min(v[2][1]);
+    let ymax = v[0][1].max(v[1][1]).max(v[2][1]);
     // Pixel x is a candidate iff its centre SUB·x + HALF lies in [xmin, xmax].
     let bbox = [
         floor_div_pow2(xmin - HALF + SUB - 1, SUBPIXEL_BITS).max(clamp[0]),
@@ -364,6 +378,21 @@ impl<const V: usize> TriRecord<V> {
     }
 }
 
+/// The canonical vertex order of a triangle of snapped vertices `v` (submission order) with
+/// doubled signed area `a2`: counter-clockwise, then rotated so the lowest (y, then x) vertex
+/// comes first, so the same triangle gives the same setup whatever its winding or first vertex.
+/// The setup's vertex k is `v[order[k]]`.
+#[inline(always)]
+pub fn canonical_order(v: [[i64; 2]; 3], a2: i64) -> [usize; 3] {
+    let ccw = if a2 < 0 { [0, 2, 1] } else { [0, 1, 2] };
+    // (The first lowest, as `min_by_key` gives it, written out: the iterator was a call a
+    // triangle.)
+    let below = |i: usize, j: usize| (v[ccw[i]][1], v[ccw[i]][0]) < (v[ccw[j]][1], v[ccw[j]][0]);
+    let low01 = if below(1, 0) { 1 } else { 0 };
+    let first = if below(2, low01) { 2 } else { low01 };
+    [ccw[first], ccw[(first + 1) % 3], ccw[(first + 2) % 3]]
+}
+
 /// `setup_triangle` without the varyings' planes, and what computes them: the rasterizer
 /// computes them only for a triangle some fragment of which survives the early tests (the
 /// same planes, later).
@@ -375,17 +404,11 @@ pub fn setup_geometry<const V: usize>(
     offset: Option<PolygonOffset>,
     clamp: [i64; 4],
 ) -> Option<(TriGeom, PlaneSource<'_, V>)> {
-    let Coverage { area2: a2, front, bbox } = coverage(v, cull, front_face, clamp)?;
-    // Counter-clockwise order, then rotated so the lowest (y, then x) vertex comes first: the
-    // same triangle gives the same setup whatever its winding or first vertex. (References
-    // are reordered, not the vertices: with their varyings they are large.)
-    let v = if a2 < 0 { [v[0], v[2], v[1]] } else { v };
-    // (The first lowest, as `min_by_key` gives it, written out: the iterator was a call a
-    // triangle.)
-    let below = |i: usize, j: usize| (v[i].y, v[i].x) < (v[j].y, v[j].x);
-    let low01 = if below(1, 0) { 1 } else { 0 };
-    let first = if below(2, low01) { 2 } else { low01 };
-    let v = [v[first], v[(first + 1) % 3], v[(first + 2) % 3]];
+    let xy = [[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]];
+    let Coverage { area2: a2, front, bbox } = coverage_xy(xy, cull, front_face, clamp)?;
+    // (References are reordered, not the vertices: with their varyings they are large.)
+    let order = canonical_order(xy, a2);
+    let v = [v[order[0]], v[order[1]], v[order[2]]];
     let area = a2.abs();
 
     let (ea, eb, ec) = edge_functions([[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]]);
@@ -890,6 +913,21 @@ mod tests {
             assert_eq!(round_ties_even(x), x.round_ties_even(), "{x}");
             if x.abs() < 1e17 {
                 assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+            }
+        }
+        // `snap` is the rounding `to_window` used before it, up to the window's limit.
+        let lim = MAX_WINDOW.next_down();
+        for &x in &[0.5 / 256.0, 1.5 / 256.0, -2.5 / 256.0, 1e9 + 0.5 / 256.0, -7.7, 0.0, -0.0, lim, -lim] {
+            assert_eq!(snap(x), (x * SUB as f64).round_ties_even() as i64, "{x}");
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..10_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = f64::from_bits(s) % MAX_WINDOW;
+            if x.is_finite() {
+                assert_eq!(snap(x), (x * SUB as f64).round_ties_even() as i64, "{x}");
             }
         }
     }
