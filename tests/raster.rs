@@ -262,18 +262,34 @@ fn early_and_late_tests_agree() {
     assert_eq!(a.read_stencil(), b.read_stencil());
     assert_eq!(a.read_depth(), b.read_depth());
     // Without a stencil test the early path is the depth test alone: the same again, for
-    // every depth function, with and without depth writes.
-    for func in [CompareFunc::Less, CompareFunc::LessEqual, CompareFunc::Greater, CompareFunc::NotEqual] {
+    // every depth function, with and without depth writes, on these triangles and on small
+    // ones (up to 6 pixels a side: their quads lie in one block of 4×4 quads, scan.rs's
+    // `block_quads`), some at depths equal to the cleared 0.5 for the equality tests.
+    let small: Vec<[f32; 4]> = (0..200)
+        .flat_map(|k| {
+            let (x, y, s) = (rng.f() * 74.0, rng.f() * 54.0, 0.5 + rng.f() * 5.5);
+            let z = if k % 3 == 0 { 0.5 } else { rng.f() };
+            [[x, y, z, rng.f()], [x + s, y + rng.f() * s, z, rng.f()], [x + rng.f() * s, y + s, z, rng.f()]]
+        })
+        .collect();
+    let small_idx: Vec<u32> = (0..small.len() as u32).collect();
+    use CompareFunc::*;
+    for func in [Never, Less, Equal, LessEqual, Greater, NotEqual, GreaterEqual, Always] {
         for write in [true, false] {
-            let mut st = RasterState::new(w, h).with_depth(func, write);
-            st.stencil_test = false;
-            let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-            a.clear_depth(0.6);
-            let mut b = a.clone();
-            draw(&mut a, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
-            draw(&mut b, &st, &vs, &AttrFsLate, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
-            assert_eq!(a.read_rgba8(), b.read_rgba8(), "{func:?} {write}");
-            assert_eq!(a.read_depth(), b.read_depth(), "{func:?} {write}");
+            for (v, idx, is_small) in [(&v, &idx, false), (&small, &small_idx, true)] {
+                let mut st = RasterState::new(w, h).with_depth(func, write);
+                st.stencil_test = false;
+                let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
+                a.clear_depth(0.5);
+                let mut b = a.clone();
+                draw(&mut a, &st, &vs, &AttrFs, v, idx, Topology::Triangles, Exec::Serial).unwrap();
+                draw(&mut b, &st, &vs, &AttrFsLate, v, idx, Topology::Triangles, Exec::Serial).unwrap();
+                assert_eq!(a.read_rgba8(), b.read_rgba8(), "{func:?} {write}");
+                assert_eq!(a.read_depth(), b.read_depth(), "{func:?} {write}");
+                // (Each small set draws under every function but Never.)
+                let drawn = a.read_rgba8().iter().filter(|p| p[3] != 0).count();
+                assert!(!is_small || (drawn > 0) == (func != Never), "{func:?} {write}: {drawn} drawn");
+            }
         }
     }
 }

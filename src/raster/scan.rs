@@ -306,6 +306,37 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
         // bit order: row pairs upwards, each left to right, as the loop below visits them.
         let pairs = lower | upper;
         let mut quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
+        // The common configuration — early depth test alone, every colour channel written —
+        // in a loop of its own, with the state's decisions made once (`block_quads`).
+        let stencil = state.stencil_test && tile.stencil.is_some();
+        if !FS::DISCARDS
+            && state.depth_test
+            && !stencil
+            && tile.depth.is_some()
+            && tile.color.is_some()
+            && state.color_mask == [true; 4]
+        {
+            let blk = Block { xb, yb, lower, upper, quads };
+            let write = state.depth_write;
+            macro_rules! quads {
+                ($test:expr) => {
+                    block_quads(tile, r, tri, &mut planes, fs, flat_mask, &blk, write, $test)
+                };
+            }
+            use super::state::CompareFunc as F;
+            match state.depth_func {
+                // No fragment passes: nothing is written.
+                F::Never => {}
+                F::Less => quads!(|z: F4, d: F4| z.lt(d).bits()),
+                F::Equal => quads!(|z: F4, d: F4| z.eq(d).bits()),
+                F::LessEqual => quads!(|z: F4, d: F4| z.le(d).bits()),
+                F::Greater => quads!(|z: F4, d: F4| d.lt(z).bits()),
+                F::NotEqual => quads!(|z: F4, d: F4| !z.eq(d).bits() & 0xf),
+                F::GreaterEqual => quads!(|z: F4, d: F4| d.le(z).bits()),
+                F::Always => quads!(|_: F4, _: F4| 0xf),
+            }
+            return;
+        }
         while quads != 0 {
             let b = quads.trailing_zeros();
             quads &= quads - 1;
@@ -425,6 +456,103 @@ fn depth_block(
             let zq = F4::new([zf[4 * h], zf[4 * h + 1], zf[4 * h + 2], zf[4 * h + 3]]);
             let pass = func.test4(zq, d) & (bits >> (4 * h)) & 0xf;
             q.copy_from_slice(&M4::from_bits(pass).select(zq, d).to_array());
+        }
+    }
+}
+
+/// A small triangle's quads in one block of 4×4 quads: bit 16·k + 2·j of `quads` is quad
+/// (j, k) from the block's lower-left pixel (xb, yb), `lower` and `upper` its lanes' rows
+/// (`raster_triangle_body` makes them).
+struct Block {
+    xb: i64,
+    yb: i64,
+    lower: u64,
+    upper: u64,
+    quads: u64,
+}
+
+/// `shade_quad` for every quad of `blk`, in the configuration where the depth test alone
+/// decides (no stencil, no discard, a depth and a colour buffer, every channel written), with
+/// the depth function as `test` (`CompareFunc::test4`'s for that function): what `shade_quad`
+/// does, quad for quad, without deciding the state again at each one, and with the lanes'
+/// offsets from the origin made once per column and row pair of quads (the same values:
+/// (x + 0.5) − ox is exact).
+#[inline(always)]
+fn block_quads<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: &TriGeom,
+    planes: &mut impl VaryingPlanes<V>,
+    fs: &FS,
+    flat_mask: u64,
+    blk: &Block,
+    write: bool,
+    test: impl Fn(F4, F4) -> u32,
+) {
+    let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else {
+        unreachable!("the caller checked both buffers")
+    };
+    let (ox, oy) = (tri.origin[0], tri.origin[1]);
+    const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
+    const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
+    // (Loops, not `array::from_fn`: that was a call per triangle.)
+    let mut rxs = [[0f64; 4]; 4];
+    let mut rys = [[0f64; 4]; 4];
+    for j in 0..4 {
+        let (fx, fy) = ((blk.xb + 2 * j as i64) as f64, (blk.yb + 2 * j as i64) as f64);
+        for l in 0..4 {
+            rxs[j][l] = fx + LANE_X[l] - ox;
+            rys[j][l] = fy + LANE_Y[l] - oy;
+        }
+    }
+    let mut quads = blk.quads;
+    while quads != 0 {
+        let b = quads.trailing_zeros();
+        quads &= quads - 1;
+        let covered = ((blk.lower >> b) & 3) as u32 | (((blk.upper >> b) & 3) as u32) << 2;
+        let (j, k) = ((b & 15) as usize / 2, (b >> 4) as usize);
+        let (xq, yq) = (blk.xb + 2 * j as i64, blk.yb + 2 * k as i64);
+        let (rx, ry) = (&rxs[j], &rys[k]);
+        let zp = tri.z.at4(rx, ry);
+        let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
+        let base = r.local(xq, yq);
+        let q = &mut depth[base..base + TILE + 2];
+        let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
+        let alive = test(zf, d) & covered;
+        if alive == 0 {
+            continue;
+        }
+        if write {
+            let p = M4::from_bits(alive).select(zf, d).to_array();
+            q[0] = p[0];
+            q[1] = p[1];
+            q[TILE] = p[2];
+            q[TILE + 1] = p[3];
+        }
+        let inv_w = tri.inv_w.at4(rx, ry);
+        let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
+        let ip = Interpolant { planes: planes.get(), rx: *rx, ry: *ry, w, flat: flat_mask };
+        let quad = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, ip);
+        let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
+        let colors = fs.shade_quad(&quad, lanes_alive);
+        let dst = &mut color[base..base + TILE + 2];
+        const AT: [usize; 4] = [0, 1, TILE, TILE + 1];
+        if colors.iter().all(Option::is_some) {
+            // `shade_quad`'s opaque writes: a lane that is not alive gets its own colour back.
+            for l in 0..4 {
+                let keep = M4::from_bits((!alive >> l & 1) * 0xf);
+                let px = &mut dst[AT[l]];
+                let c = colors[l].unwrap_or(*px);
+                *px = keep.select(F4::new(*px), F4::new(c)).to_array();
+            }
+        } else {
+            for l in 0..4 {
+                if alive & (1 << l) != 0
+                    && let Some(c) = colors[l]
+                {
+                    dst[AT[l]] = c;
+                }
+            }
         }
     }
 }
