@@ -119,6 +119,59 @@ fn prefetch_whole<T>(p: &T) {
     prefetch_bytes(base.wrapping_sub(skew), skew + std::mem::size_of::<T>());
 }
 
+/// Prefetches (into L2) the lines of the buffer that follows a tile's colour — the next
+/// tile's colour in the framebuffer's tile-major layout — `PER_STEP` lines a step.
+struct NextTile {
+    at: *const u8,
+    end: *const u8,
+}
+
+impl NextTile {
+    const PER_STEP: usize = 4;
+
+    fn after<T>(buf: Option<&[T]>, has_next: bool) -> NextTile {
+        match buf {
+            Some(c) if has_next => {
+                let at = c.as_ptr_range().end as *const u8;
+                NextTile { at, end: at.wrapping_add(std::mem::size_of_val(c)) }
+            }
+            _ => NextTile { at: std::ptr::null(), end: std::ptr::null() },
+        }
+    }
+
+    #[inline(always)]
+    fn step(&mut self) {
+        if self.at >= self.end {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: prefetching is a hint; it never faults and reads nothing into the program
+        // (the addresses are the framebuffer's, past this tile's slice).
+        unsafe {
+            use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
+            for k in 0..Self::PER_STEP {
+                _mm_prefetch::<_MM_HINT_T1>(self.at.wrapping_add(64 * k) as *const i8);
+            }
+        }
+        self.at = self.at.wrapping_add(64 * Self::PER_STEP);
+    }
+
+    /// One line a step (for the depth buffer, a quarter of the colour's size).
+    #[inline(always)]
+    fn step_one(&mut self) {
+        if self.at >= self.end {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `step`.
+        unsafe {
+            use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
+            _mm_prefetch::<_MM_HINT_T1>(self.at as *const i8);
+        }
+        self.at = self.at.wrapping_add(64);
+    }
+}
+
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
 /// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
@@ -768,6 +821,13 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
+        // The next tile's colour (usually this thread's next: rayon hands each thread a run of
+        // consecutive tiles), asked for into L2 a few lines an entry while this tile is drawn.
+        // Triangles touch a tile's colour at random lines, which no hardware prefetcher
+        // follows, and a colour buffer not cleared this frame is not in any cache: (a) spent a
+        // third of its tile time waiting on those lines. A hint only.
+        let mut ahead_color = NextTile::after(tile.color.as_deref(), t + 1 < ntiles);
+        let mut ahead_depth = NextTile::after(tile.depth.as_deref(), t + 1 < ntiles);
         // The primitives of one tile are scattered through the draw: ask for the one a few
         // entries ahead while this one is scanned (a hint only: no effect on output).
         if let Some(pre) = &pre {
@@ -786,6 +846,8 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                             }
                         }
                     }
+                    ahead_color.step();
+                    ahead_depth.step_one();
                     draw_entry(&mut tile, &r, b, e);
                 }
             }
@@ -799,6 +861,8 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 if let Some((nb, next)) = ahead.next() {
                     nb.records.prefetch(next);
                 }
+                ahead_color.step();
+                ahead_depth.step_one();
                 draw_entry(&mut tile, &r, b, e);
             }
         }

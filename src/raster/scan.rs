@@ -460,6 +460,33 @@ fn depth_block(
     }
 }
 
+/// Masks over a row pair of pixels' eight channels: index bit 0, the left pixel; bit 1, the
+/// right one.
+const ROW_MASKS: [[u32; 8]; 4] = {
+    let mut m = [[0u32; 8]; 4];
+    let mut i = 0;
+    while i < 32 {
+        let (bits, ch) = (i / 8, i % 8);
+        if bits >> (ch / 4) & 1 != 0 {
+            m[bits][ch] = !0;
+        }
+        i += 1;
+    }
+    m
+};
+
+/// Eight f32 as their bits.
+trait MapBits {
+    fn map_bits(&self) -> [u32; 8];
+}
+
+impl MapBits for [f32] {
+    #[inline(always)]
+    fn map_bits(&self) -> [u32; 8] {
+        std::array::from_fn(|i| self[i].to_bits())
+    }
+}
+
 /// A small triangle's quads in one block of 4×4 quads: bit 16·k + 2·j of `quads` is quad
 /// (j, k) from the block's lower-left pixel (xb, yb), `lower` and `upper` its lanes' rows
 /// (`raster_triangle_body` makes them).
@@ -495,14 +522,20 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
-    // (Loops, not `array::from_fn`: that was a call per triangle.)
+    // The first column's and row pair's, then 2, 4, 6 more: every value here is a multiple of
+    // 1/256 below 2^22, so each sum is exact and equal to (x + 0.5) − ox for its own x. (Loops,
+    // not `array::from_fn`: that was a call per triangle.)
+    let (fx, fy) = (blk.xb as f64, blk.yb as f64);
     let mut rxs = [[0f64; 4]; 4];
     let mut rys = [[0f64; 4]; 4];
-    for j in 0..4 {
-        let (fx, fy) = ((blk.xb + 2 * j as i64) as f64, (blk.yb + 2 * j as i64) as f64);
+    for l in 0..4 {
+        rxs[0][l] = fx + LANE_X[l] - ox;
+        rys[0][l] = fy + LANE_Y[l] - oy;
+    }
+    for j in 1..4 {
         for l in 0..4 {
-            rxs[j][l] = fx + LANE_X[l] - ox;
-            rys[j][l] = fy + LANE_Y[l] - oy;
+            rxs[j][l] = rxs[0][l] + (2 * j) as f64;
+            rys[j][l] = rys[0][l] + (2 * j) as f64;
         }
     }
     let mut quads = blk.quads;
@@ -537,13 +570,21 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let colors = fs.shade_quad(&quad, lanes_alive);
         let dst = &mut color[base..base + TILE + 2];
         const AT: [usize; 4] = [0, 1, TILE, TILE + 1];
-        if colors.iter().all(Option::is_some) {
+        if let [Some(c0), Some(c1), Some(c2), Some(c3)] = colors {
             // `shade_quad`'s opaque writes: a lane that is not alive gets its own colour back.
-            for l in 0..4 {
-                let keep = M4::from_bits((!alive >> l & 1) * 0xf);
-                let px = &mut dst[AT[l]];
-                let c = colors[l].unwrap_or(*px);
-                *px = keep.select(F4::new(*px), F4::new(c)).to_array();
+            // Each row's two pixels at once, by bits: (new & m) | (old & !m), m all ones over
+            // an alive pixel's channels (a select: every bit of either value is kept, NaNs too).
+            for (at, bits, a, b) in [(0, alive & 3, c0, c1), (TILE, alive >> 2, c2, c3)] {
+                let m = &ROW_MASKS[bits as usize];
+                let new = [a, b].as_flattened().map_bits();
+                let old = dst[at..at + 2].as_flattened().map_bits();
+                let mut out = [0u32; 8];
+                for i in 0..8 {
+                    out[i] = (new[i] & m[i]) | (old[i] & !m[i]);
+                }
+                for i in 0..8 {
+                    dst[at + i / 4][i % 4] = f32::from_bits(out[i]);
+                }
             }
         } else {
             for l in 0..4 {
