@@ -501,9 +501,7 @@ struct Block {
 /// `shade_quad` for every quad of `blk`, in the configuration where the depth test alone
 /// decides (no stencil, no discard, a depth and a colour buffer, every channel written), with
 /// the depth function as `test` (`CompareFunc::test4`'s for that function): what `shade_quad`
-/// does, quad for quad, without deciding the state again at each one, and with the lanes'
-/// offsets from the origin made once per column and row pair of quads (the same values:
-/// (x + 0.5) − ox is exact).
+/// does, quad for quad, without deciding the state again at each one.
 #[inline(always)]
 fn block_quads<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
@@ -522,22 +520,6 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
-    // The first column's and row pair's, then 2, 4, 6 more: every value here is a multiple of
-    // 1/256 below 2^22, so each sum is exact and equal to (x + 0.5) − ox for its own x. (Loops,
-    // not `array::from_fn`: that was a call per triangle.)
-    let (fx, fy) = (blk.xb as f64, blk.yb as f64);
-    let mut rxs = [[0f64; 4]; 4];
-    let mut rys = [[0f64; 4]; 4];
-    for l in 0..4 {
-        rxs[0][l] = fx + LANE_X[l] - ox;
-        rys[0][l] = fy + LANE_Y[l] - oy;
-    }
-    for j in 1..4 {
-        for l in 0..4 {
-            rxs[j][l] = rxs[0][l] + (2 * j) as f64;
-            rys[j][l] = rys[0][l] + (2 * j) as f64;
-        }
-    }
     let mut quads = blk.quads;
     while quads != 0 {
         let b = quads.trailing_zeros();
@@ -545,7 +527,12 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let covered = ((blk.lower >> b) & 3) as u32 | (((blk.upper >> b) & 3) as u32) << 2;
         let (j, k) = ((b & 15) as usize / 2, (b >> 4) as usize);
         let (xq, yq) = (blk.xb + 2 * j as i64, blk.yb + 2 * k as i64);
-        let (rx, ry) = (&rxs[j], &rys[k]);
+        // Each lane's centre offset from the origin, (x + 0.5) − ox, as `shade_quad` makes it.
+        // (Per quad, not from a table made per triangle: read from the table, the planes'
+        // evaluations for a shader reading many varyings were not vectorised, car +1.6 %.)
+        let (fx, fy) = (xq as f64, yq as f64);
+        let rx: &[f64; 4] = &std::array::from_fn(|l| fx + LANE_X[l] - ox);
+        let ry: &[f64; 4] = &std::array::from_fn(|l| fy + LANE_Y[l] - oy);
         let zp = tri.z.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
         let base = r.local(xq, yq);

@@ -245,15 +245,18 @@ impl HybridFs<'_> {
         if lit.any() {
             let l = self.light_eye;
             let i = [-l[0], -l[1], -l[2]];
-            let v = |k: usize| F4::new(quad.varying(k));
-            let (n, e) = ([v(9), v(10), v(11)], [v(6), v(7), v(8)]);
+            let n = [F4::new(quad.varying(9)), F4::new(quad.varying(10)), F4::new(quad.varying(11))];
+            let e = [F4::new(quad.varying(6)), F4::new(quad.varying(7)), F4::new(quad.varying(8))];
             // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
             let d = 2.0 * (n[0] * i[0] + n[1] * i[1] + n[2] * i[2]);
             let r = [i[0] - d * n[0], i[1] - d * n[1], i[2] - d * n[2]];
             let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
             let positive = len.gt(F4::splat(0.0));
-            let unit = |k: usize| positive.select(r[k] / len, r[k]);
-            let rn = [unit(0), unit(1), unit(2)];
+            let rn = [
+                positive.select(r[0] / len, r[0]),
+                positive.select(r[1] / len, r[1]),
+                positive.select(r[2] / len, r[2]),
+            ];
             p = (e[0] * rn[0] + e[1] * rn[1] + e[2] * rn[2]).max(F4::splat(0.0)).powi(64);
         }
         let ls = self.light_specular;
@@ -274,10 +277,19 @@ impl HybridFs<'_> {
                 None => F4::new(quad.varying(12 + k)),
             }
         }
-        let ch = |k: usize| channel(dim, lit, p, ms[k], ls[k], diffuse(quad, &surface, k));
-        let c = [ch(0), ch(1), ch(2)];
-        let lane = |q: usize| [c[0][q], c[1][q], c[2][q], 1.0];
-        [lane(0), lane(1), lane(2), lane(3)]
+        // (No closures here at all: one of them stopped being inlined when the triangle loop
+        // grew its block-of-quads path, car +3 % instructions.)
+        let c = [
+            channel(dim, lit, p, ms[0], ls[0], diffuse(quad, &surface, 0)),
+            channel(dim, lit, p, ms[1], ls[1], diffuse(quad, &surface, 1)),
+            channel(dim, lit, p, ms[2], ls[2], diffuse(quad, &surface, 2)),
+        ];
+        [
+            [c[0][0], c[1][0], c[2][0], 1.0],
+            [c[0][1], c[1][1], c[2][1], 1.0],
+            [c[0][2], c[1][2], c[2][2], 1.0],
+            [c[0][3], c[1][3], c[2][3], 1.0],
+        ]
     }
 }
 
