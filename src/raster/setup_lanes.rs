@@ -12,11 +12,13 @@
 //! Why lanes: a small triangle's setup is a few hundred floating-point operations on data with
 //! no branches between them, and one triangle at a time they ran one or two to an
 //! instruction. Four triangles fill a 256-bit register (AVX2; two SSE2 registers on the
-//! baseline), so the same work is about a quarter of the instructions.
+//! baseline): the benchmark's (a) went from 111 to 68 M instructions of assembly and binning a
+//! draw (what remains is mostly the integer decisions per lane, the gathers into canonical
+//! order and the records' stores).
 //!
-//! Anything else — a vertex outside a plane or not finite, a coordinate beyond i32 — and the
-//! caller sets the four up one at a time, in order: the lanes only ever take the cases whose
-//! every step they reproduce (tests: `lanes_are_the_scalar_setup`).
+//! Anything else — a vertex outside a plane or not finite, a vertex beyond ±2^22 pixels — and
+//! the caller sets the four up one at a time, in order: the lanes only ever take the cases
+//! whose every step they reproduce (tests: `lanes_are_the_scalar_setup`).
 
 use super::isa::Isa;
 use super::setup::{MAX_WINDOW, Plane, SUB, TriRecord, canonical_order, coverage_xy, snap};
