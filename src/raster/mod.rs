@@ -119,8 +119,9 @@ fn prefetch_whole<T>(p: &T) {
     prefetch_bytes(base.wrapping_sub(skew), skew + std::mem::size_of::<T>());
 }
 
-/// Prefetches (into L2) the lines of the buffer that follows a tile's colour — the next
-/// tile's colour in the framebuffer's tile-major layout — `PER_STEP` lines a step.
+/// Prefetches (into L2) the lines of the buffer that follows one of a tile's attachments —
+/// the next tile's, in the framebuffer's tile-major layout of equal tile buffers — a few
+/// lines a step. (Addresses past this tile's slice are only ever prefetched, never read.)
 struct NextTile {
     at: *const u8,
     end: *const u8,
@@ -821,8 +822,9 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
-        // The next tile's colour (usually this thread's next: rayon hands each thread a run of
-        // consecutive tiles), asked for into L2 a few lines an entry while this tile is drawn.
+        // The next tile's colour and depth (usually this thread's next: rayon hands each thread
+        // a run of consecutive tiles), asked for into L2 a few lines an entry while this tile
+        // is drawn.
         // Triangles touch a tile's colour at random lines, which no hardware prefetcher
         // follows, and a colour buffer not cleared this frame is not in any cache: (a) spent a
         // third of its tile time waiting on those lines. A hint only.
