@@ -121,15 +121,14 @@ fn prefetch_whole<T>(p: &T) {
 
 /// Prefetches (into L2) the lines of the buffer that follows one of a tile's attachments —
 /// the next tile's, in the framebuffer's tile-major layout of equal tile buffers — a few
-/// lines a step. (Addresses past this tile's slice are only ever prefetched, never read.)
+/// lines a step (`step`). (Addresses past this tile's slice are only ever prefetched, never
+/// read.)
 struct NextTile {
     at: *const u8,
     end: *const u8,
 }
 
 impl NextTile {
-    const PER_STEP: usize = 4;
-
     fn after<T>(buf: Option<&[T]>, has_next: bool) -> NextTile {
         match buf {
             Some(c) if has_next => {
@@ -140,8 +139,10 @@ impl NextTile {
         }
     }
 
+    /// The next `LINES` lines (four a list entry for the colour, one for the depth, a
+    /// quarter of its size).
     #[inline(always)]
-    fn step(&mut self) {
+    fn step<const LINES: usize>(&mut self) {
         if self.at >= self.end {
             return;
         }
@@ -150,26 +151,11 @@ impl NextTile {
         // (the addresses are the framebuffer's, past this tile's slice).
         unsafe {
             use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
-            for k in 0..Self::PER_STEP {
+            for k in 0..LINES {
                 _mm_prefetch::<_MM_HINT_T1>(self.at.wrapping_add(64 * k) as *const i8);
             }
         }
-        self.at = self.at.wrapping_add(64 * Self::PER_STEP);
-    }
-
-    /// One line a step (for the depth buffer, a quarter of the colour's size).
-    #[inline(always)]
-    fn step_one(&mut self) {
-        if self.at >= self.end {
-            return;
-        }
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as in `step`.
-        unsafe {
-            use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
-            _mm_prefetch::<_MM_HINT_T1>(self.at as *const i8);
-        }
-        self.at = self.at.wrapping_add(64);
+        self.at = self.at.wrapping_add(64 * LINES);
     }
 }
 
@@ -848,8 +834,8 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                             }
                         }
                     }
-                    ahead_color.step();
-                    ahead_depth.step_one();
+                    ahead_color.step::<4>();
+                    ahead_depth.step::<1>();
                     draw_entry(&mut tile, &r, b, e);
                 }
             }
@@ -863,8 +849,8 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 if let Some((nb, next)) = ahead.next() {
                     nb.records.prefetch(next);
                 }
-                ahead_color.step();
-                ahead_depth.step_one();
+                ahead_color.step::<4>();
+                ahead_depth.step::<1>();
                 draw_entry(&mut tile, &r, b, e);
             }
         }
