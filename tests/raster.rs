@@ -476,6 +476,23 @@ fn degenerate_and_non_finite_are_dropped() {
     assert!(fb.read_stencil().iter().all(|&s| s == 0));
 }
 
+/// Polygon mode LINE with polygon offset sets the whole clipped polygon up for its depth slope,
+/// wherever the viewport lies: with the viewport ten million pixels off the target, that setup's
+/// edge functions (never used) overflowed i64, which a build with overflow checks (`cargo test`
+/// without `--release`) turned into a panic. Nothing of the triangle reaches the target.
+#[test]
+fn far_viewport_offset_lines_set_up_without_overflow() {
+    let mut fb = Framebuffer::new(64, 64, Attachments::COLOR_DEPTH).unwrap();
+    let mut st = RasterState::new(64, 64).with_depth(CompareFunc::Less, true);
+    st.viewport = Viewport { x: 1e7, y: 1e7, width: 1e7, height: 1e7 };
+    st.polygon_mode = PolygonMode::Line;
+    st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 1.0 });
+    let v = [([-1.0f32, -1.0, 0.5, 1.0], 0.5f32), ([1.0, -1.0, 0.5, 1.0], 0.5), ([-1.0, 1.0, 0.5, 1.0], 0.5)];
+    let stats = draw(&mut fb, &st, &ClipVs, &AttrFs, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+    assert_eq!(stats.rasterized, 0);
+    assert!(fb.read_depth().iter().all(|&d| d == 1.0));
+}
+
 #[test]
 fn bad_indices_are_errors() {
     let mut fb = Framebuffer::new(4, 4, Attachments::STENCIL).unwrap();

@@ -298,14 +298,21 @@ fn edge_functions(v: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3]) {
         let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
         ea[i] = -dy;
         eb[i] = dx;
-        ec[i] = dy * p[0] - dx * p[1];
+        // Wrapping: for a triangle that is rasterised every value here fits i64 (it reaches
+        // the framebuffer, so its box and the window origin lie within the viewport's width
+        // plus the target's, under 2^31.3 sub-pixels a side, and each product is below
+        // 2^62.6), and the wrapping forms are then the exact ones. A setup made only for its
+        // depth slope (polygon mode LINE's offset, over the whole clipped polygon, wherever
+        // the viewport lies) may reach further, and its edge functions are never used: with
+        // overflow checks on (a debug build) the plain forms panicked there.
+        ec[i] = dy.wrapping_mul(p[0]).wrapping_sub(dx.wrapping_mul(p[1]));
         // Top-left rule in GL's y-up window: for a CCW triangle the interior lies left of each
         // edge; left edges run downwards (dy < 0), top edges run right-to-left (dy = 0, dx < 0).
         // That is (dy, dx) < (0, 0) in lexicographic order, i.e. for integers
         // dy + (dx < 0 ? −1 : 0) < 0, computed with shifts: an exclusive edge's c is lowered
         // by one. (Without branches or flags: the direction of a mesh's edges is anyone's guess.)
         let key = dy + (dx >> 63);
-        ec[i] -= 1 + (key >> 63);
+        ec[i] = ec[i].wrapping_sub(1 + (key >> 63));
     }
     (ea, eb, ec)
 }
