@@ -73,10 +73,10 @@ const WALK_MIN_ROWS: i64 = 8;
 
 impl Rows {
     #[inline(always)]
-    fn new(tri: &TriGeom, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
+    fn new<const AVX2: bool>(tri: &TriGeom, y0: i64, y1: i64, x0: i64, x1: i64) -> Rows {
         if y1 - y0 >= WALK_MIN_ROWS {
             Rows::Walk(tri.spans_from(y0, x0, x1))
-        } else if let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1) {
+        } else if let Some(m) = tri.mask_rows_for::<AVX2>(y0, y1 - y0, x0, x1) {
             Rows::Mask(m)
         } else {
             Rows::Each(tri.row_spans(y0, x0, x1))
@@ -199,7 +199,7 @@ pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
 /// The compilations of `raster_triangle_body` that `raster_triangle_with` chooses from: one
 /// per instruction set, the same source (raster::isa).
 macro_rules! raster_triangle_for {
-    ($(#[$attr:meta])* $name:ident) => {
+    ($avx2:literal, $(#[$attr:meta])* $name:ident) => {
         $(#[$attr])*
         fn $name<const V: usize, FS: FragmentShader<V>>(
             tile: &mut TileMut,
@@ -210,7 +210,7 @@ macro_rules! raster_triangle_for {
             fs: &FS,
             flat_mask: u64,
         ) {
-            raster_triangle_body(tile, r, tri, planes, state, fs, flat_mask)
+            raster_triangle_body::<V, FS, $avx2>(tile, r, tri, planes, state, fs, flat_mask)
         }
     };
 }
@@ -218,10 +218,12 @@ macro_rules! raster_triangle_for {
 // Out of line: inlined into the tile loop, LLVM no longer vectorised the quads' plane
 // evaluations (twice their instructions).
 raster_triangle_for!(
+    false,
     #[inline(never)]
     raster_triangle_baseline
 );
 raster_triangle_for!(
+    true,
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
@@ -229,7 +231,7 @@ raster_triangle_for!(
 );
 
 #[inline(always)]
-fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
+fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     tile: &mut TileMut,
     r: &TileRect,
     tri: &TriGeom,
@@ -253,14 +255,14 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
             if state.depth_write
                 && y1 - y0 <= MASK_ROWS
                 && x0 - r.x0 + MASK_COLUMNS <= TILE as i64
-                && let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1)
+                && let Some(m) = tri.mask_rows_for::<AVX2>(y0, y1 - y0, x0, x1)
             {
                 depth_block(depth, r, tri, m, x0, y0, y1, state.depth_func);
                 return;
             }
             macro_rules! rows {
                 ($test:expr) => {
-                    depth_rows(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test)
+                    depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test)
                 };
             }
             use super::state::CompareFunc as F;
@@ -276,7 +278,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
             }
             return;
         }
-        let mut rows = Rows::new(tri, y0, y1, x0, x1);
+        let mut rows = Rows::new::<AVX2>(tri, y0, y1, x0, x1);
         for y in y0..y1 {
             let (lo, hi) = rows.next(tri);
             let ry = y as f64 + 0.5 - oy;
@@ -295,7 +297,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
     let (xb, yb) = (x0 & !1, y0 & !1);
     if x1 - xb <= MASK_COLUMNS
         && y1 - yb <= MASK_ROWS
-        && let Some(m) = tri.mask_rows(y0, y1 - y0, x0, x1)
+        && let Some(m) = tri.mask_rows_for::<AVX2>(y0, y1 - y0, x0, x1)
     {
         // Byte i: row yb + i, bit j: column xb + j. (Moving the rows by one column cannot
         // carry a bit into the next byte: then x1 − x0 ≤ 7, so bit 7 of every row is clear.)
@@ -346,7 +348,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
         }
         return;
     }
-    let mut walk = Rows::new(tri, y0, y1, x0, x1);
+    let mut walk = Rows::new::<AVX2>(tri, y0, y1, x0, x1);
     let mut yq = y0 & !1;
     while yq < y1 {
         // The pair's rows as bits of the tile's 64 columns (rows y0, y0 + 1, … in order, as
@@ -379,7 +381,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>>(
 /// The depth-only inner loop: the same values as `depth_at` and `depth_stencil` (the plane is
 /// evaluated as c + dx·rx + dy·ry in that order), in a form the compiler vectorises.
 #[inline(always)]
-fn depth_rows(
+fn depth_rows<const AVX2: bool>(
     depth: &mut [f32],
     r: &TileRect,
     tri: &TriGeom,
@@ -397,7 +399,7 @@ fn depth_rows(
     }
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     let z = &tri.z;
-    let mut rows = Rows::new(tri, y0, y1, x0, x1);
+    let mut rows = Rows::new::<AVX2>(tri, y0, y1, x0, x1);
     for y in y0..y1 {
         let (lo, hi) = rows.next(tri);
         if lo >= hi {

@@ -719,12 +719,25 @@ impl TriGeom {
     /// memory, the lanes' reloads stalled on their stores.)
     #[inline(always)]
     pub fn mask_rows(&self, y0: i64, rows: i64, xlo: i64, xhi: i64) -> Option<MaskRows> {
+        self.mask_rows_for::<false>(y0, rows, xlo, xhi)
+    }
+
+    /// `mask_rows` as compiled for an instruction set: `AVX2` true only inside code compiled
+    /// for AVX2 (scan.rs's `raster_triangle_avx2`), where each row's eight columns of the three
+    /// edges are one 256-bit register apiece (`rows_avx2`) rather than two 128-bit halves —
+    /// the same integers, so the same masks (`mask_rows_are_the_spans` runs both).
+    #[inline(always)]
+    pub fn mask_rows_for<const AVX2: bool>(&self, y0: i64, rows: i64, xlo: i64, xhi: i64) -> Option<MaskRows> {
         let n = xhi - xlo;
         if n <= 0 || n > MASK_COLUMNS || !(0..=MASK_ROWS).contains(&rows) {
             return None;
         }
+        // (The portable lanes' build has no AVX2 form: it takes the loop below.)
+        let avx2 = AVX2 && cfg!(all(target_arch = "x86_64", not(prtref_portable_lanes)));
         let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
         let mut e: EdgeLanes = [[0i32; MASK_COLUMNS as usize]; 3];
+        let mut k0 = [0i32; 3];
+        let mut sx0 = [0i32; 3];
         let mut dk = [0i32; 3];
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
@@ -744,12 +757,24 @@ impl TriGeom {
             // Exact in i32 now (bounded above): four columns by additions, four more by one
             // step of four.
             let (k, sx) = (k as i32, sx as i32);
+            (k0[i], sx0[i]) = (k, sx);
+            dk[i] = sy as i32;
+            if avx2 {
+                continue;
+            }
             let lo = [k, k + sx, k + 2 * sx, k + 3 * sx];
             let sx4 = 4 * sx;
             e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
-            dk[i] = sy as i32;
         }
         let window = (1u64 << n) - 1;
+        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        if avx2 {
+            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+            // CPU has it (raster::isa).
+            let bits = unsafe { rows_avx2(k0, sx0, dk, rows, window) };
+            return Some(MaskRows { bits, xlo });
+        }
+        let _ = (k0, sx0);
         let mut bits = 0u64;
         for r in 0..rows {
             bits |= (covered(&e) as u64 & window) << (8 * r);
@@ -779,6 +804,31 @@ fn covered(e: &EdgeLanes) -> u32 {
         };
         !(half(0) | half(1) << 4) & 0xff
     }
+}
+
+/// `mask_rows`'s rows in 256-bit lanes: edge i's value at column c of the first row is
+/// k[i] + c·sx[i] (a multiply-low of values whose product is below 2^31, checked by the
+/// caller, so exact), each next row dk[i] more; row r's mask (byte r) has bit c set iff no
+/// edge is negative there, within `window`.
+#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
+    use std::arch::x86_64::*;
+    let c = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let lane = |i: usize| _mm256_add_epi32(_mm256_set1_epi32(k[i]), _mm256_mullo_epi32(c, _mm256_set1_epi32(sx[i])));
+    let (mut e0, mut e1, mut e2) = (lane(0), lane(1), lane(2));
+    let (d0, d1, d2) = (_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2]));
+    let mut bits = 0u64;
+    for r in 0..rows {
+        let any_negative = _mm256_or_si256(_mm256_or_si256(e0, e1), e2);
+        let inside = !(_mm256_movemask_ps(_mm256_castsi256_ps(any_negative)) as u32) & 0xff;
+        bits |= (inside as u64 & window) << (8 * r);
+        e0 = _mm256_add_epi32(e0, d0);
+        e1 = _mm256_add_epi32(e1, d1);
+        e2 = _mm256_add_epi32(e2, d2);
+    }
+    bits
 }
 
 #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
@@ -1136,7 +1186,8 @@ mod tests {
     fn mask_rows_are_the_spans() {
         let mut rng = crate::test_rng::XorShift::new(0x3c6e_f372_fe94_f82bu64);
         let mut rnd = move |n: i64| rng.below(n);
-        let (mut taken, mut refused, mut spanned) = (0, 0, 0);
+        let (mut taken, mut refused, mut spanned, mut wide_checked) = (0, 0, 0, 0);
+        let avx2 = crate::raster::isa::Isa::avx2();
         for case in 0..60_000 {
             let size = [3, 8, 40, 200, 2048, 1 << 16][case % 6] * SUB;
             let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
@@ -1149,15 +1200,23 @@ mod tests {
             let (xlo, y0) = (b[0] + rnd(w + 4) - 3, b[1] + rnd(h + 4) - 3);
             let xhi = xlo + 1 + rnd(MASK_COLUMNS);
             let rows = 1 + rnd(MASK_ROWS);
+            // The AVX2 form (where this CPU has AVX2) gives the same masks, and refuses the same.
+            let wide = avx2.map(|_| t.mask_rows_for::<true>(y0, rows, xlo, xhi).map(|m| m.bits()));
             let Some(mut m) = t.mask_rows(y0, rows, xlo, xhi) else {
+                assert!(wide.is_none_or(|w| w.is_none()), "case {case}: refused by one form only");
                 refused += 1;
                 continue;
             };
+            if let Some(w) = wide {
+                assert_eq!(w, Some(m.bits()), "case {case}: the AVX2 masks");
+                wide_checked += 1;
+            }
             taken += 1;
             spanned += assert_rows_are_spans(&t, y0..y0 + rows, xlo, xhi, || m.next_row(), case);
             assert!(t.mask_rows(y0, rows, xlo, xlo + MASK_COLUMNS + 1).is_none(), "too wide a window");
         }
         assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
+        assert!(avx2.is_none() || wide_checked == taken, "{wide_checked} of {taken} checked in AVX2");
     }
 
     /// The tie rule's bias from shifts is the rule as written: an edge is inclusive iff it runs
