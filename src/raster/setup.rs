@@ -741,16 +741,16 @@ impl TriGeom {
         let mut dk = [0i32; 3];
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
+            let (ua, ub) = (a.unsigned_abs(), b.unsigned_abs());
             // Edges this long never pass the bound below; the test keeps the products in range.
-            if (a.unsigned_abs() | b.unsigned_abs()) >= 1 << 22 {
+            if (ua | ub) >= 1 << 22 {
                 return None;
             }
             let k = a * px + b * py + self.ec[i];
             let (sx, sy) = (a * SUB, b * SUB);
-            // (Each term is below 2^40 here, so the sum cannot wrap.)
-            let most = k.unsigned_abs().min(1 << 40)
-                + sx.unsigned_abs() * (MASK_COLUMNS - 1) as u64
-                + sy.unsigned_abs() * rows as u64;
+            // |k| + 7·|sx| + rows·|sy|, with |sx| = SUB·|a| and |sy| = SUB·|b|. (|k| < 2^63 and
+            // the rest is below 2^34, so the u64 sum cannot wrap.)
+            let most = k.unsigned_abs() + ((ua * (MASK_COLUMNS - 1) as u64 + ub * rows as u64) << SUBPIXEL_BITS);
             if most > i32::MAX as u64 {
                 return None;
             }
