@@ -732,13 +732,12 @@ impl TriGeom {
         if n <= 0 || n > MASK_COLUMNS || !(0..=MASK_ROWS).contains(&rows) {
             return None;
         }
-        // (The portable lanes' build has no AVX2 form: it takes the loop below.)
-        let avx2 = AVX2 && cfg!(all(target_arch = "x86_64", not(prtref_portable_lanes)));
         let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
+        // Each edge's value at the window's first centre, its step a column and a row, and
+        // its values over the window's eight columns (the portable rows'; unused, and left
+        // out by the compiler, in the AVX2 form).
+        let (mut k0, mut sx0, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
         let mut e: EdgeLanes = [[0i32; MASK_COLUMNS as usize]; 3];
-        let mut k0 = [0i32; 3];
-        let mut sx0 = [0i32; 3];
-        let mut dk = [0i32; 3];
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
             let (ua, ub) = (a.unsigned_abs(), b.unsigned_abs());
@@ -757,24 +756,20 @@ impl TriGeom {
             // Exact in i32 now (bounded above): four columns by additions, four more by one
             // step of four.
             let (k, sx) = (k as i32, sx as i32);
-            (k0[i], sx0[i]) = (k, sx);
-            dk[i] = sy as i32;
-            if avx2 {
-                continue;
-            }
+            (k0[i], sx0[i], dk[i]) = (k, sx, sy as i32);
             let lo = [k, k + sx, k + 2 * sx, k + 3 * sx];
             let sx4 = 4 * sx;
             e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
         }
         let window = (1u64 << n) - 1;
+        // (The portable lanes' build has no AVX2 form: it takes the loop below.)
         #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
-        if avx2 {
+        if AVX2 {
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
             let bits = unsafe { rows_avx2(k0, sx0, dk, rows, window) };
             return Some(MaskRows { bits, xlo });
         }
-        let _ = (k0, sx0);
         let mut bits = 0u64;
         for r in 0..rows {
             bits |= (covered(&e) as u64 & window) << (8 * r);
