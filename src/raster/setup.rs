@@ -55,17 +55,16 @@ pub struct WinVert<const V: usize> {
 pub(crate) const MAX_WINDOW: f64 = (1u64 << 40) as f64;
 
 /// A window coordinate (|xw| < MAX_WINDOW, checked by the caller) snapped to sub-pixels:
-/// round-half-even of xw·SUB (`round_ties_even`'s first branch: |xw·SUB| < 2^48), read off
-/// the bits of t = xw·SUB + 1.5·2^52 — t lies in [2^52, 2^53), where the ulp is 1, so its
-/// mantissa holds 2^51 + the rounded value, and bits(t) − bits(1.5·2^52) is that value as an
-/// integer. (No float-to-integer conversion: x86-64 has none for f64 lanes before AVX-512,
-/// so the four lanes of `setup4` each took five instructions to convert one at a time.)
+/// round-half-even of xw·SUB, below 2^48 in magnitude, so `round_ties_even`'s first branch
+/// is the one taken and the integer conversion cannot saturate (one instruction, not the
+/// saturating conversion's compare-and-select sequence).
 #[inline(always)]
 pub(crate) fn snap(xw: f64) -> i64 {
     const M: f64 = 6_755_399_441_055_744.0;
-    let t = xw * SUB as f64 + M;
-    debug_assert!((t - M).abs() < (1u64 << 48) as f64, "snap of {xw} outside the window limit");
-    t.to_bits() as i64 - M.to_bits() as i64
+    let r = (xw * SUB as f64 + M) - M;
+    debug_assert!(r.abs() < (1u64 << 48) as f64, "snap of {xw} outside the window limit");
+    // SAFETY: |xw| < 2^40, so r is an integer below 2^48 in magnitude: finite, inside i64.
+    unsafe { r.to_int_unchecked::<i64>() }
 }
 
 /// Perspective divide and viewport transform (GL 4.6 §13.8.1); depth range [0, 1]:

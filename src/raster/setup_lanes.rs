@@ -49,7 +49,7 @@ fn min_sel(x: f64, y: f64) -> f64 {
 /// them up one by one. A triangle dropped here (w ≤ 0 or a window coordinate past the limit,
 /// culled, or empty in `clamp`) is dropped by the one-triangle path too.
 #[inline(always)]
-pub(crate) fn setup4<const V: usize, const AVX2: bool>(
+pub(crate) fn setup4<const V: usize>(
     o: &[[VsOut<V>; 3]; 4],
     vp: &Viewport,
     cull: CullFace,
@@ -106,27 +106,28 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         return false;
     }
 
-    // Culling and the box, per lane (setup's integers).
+    // Culling, the box and the canonical order, per lane (setup's integers).
     let mut cov = [None; 4];
+    let mut order = [[0usize; 3]; 4];
     let mut area = [1i64; 4];
-    let mut clockwise = [0u64; 4];
     for l in 0..4 {
         if dead[l] {
             continue;
         }
         let xy = [[sx[0][l], sy[0][l]], [sx[1][l], sy[1][l]], [sx[2][l], sy[2][l]]];
         let Some(c) = coverage_xy(xy, cull, front_face, clamp) else { continue };
+        order[l] = canonical_order(xy, c.area2);
         area[l] = c.area2.abs();
-        clockwise[l] = if c.area2 < 0 { !0 } else { 0 };
         cov[l] = Some(c);
     }
     if cov.iter().all(Option::is_none) {
         return true;
     }
 
-    // The canonical vertices (`canonical_order`, in lanes).
-    let canon = Canonical::<AVX2>::new(&sx, &sy, clockwise);
-    let (cx, cy) = (canon.ints(&sx), canon.ints(&sy));
+    // The canonical vertices: vertex k of lane l is its triangle's vertex order[l][k].
+    let pick = |a: &[L; 3], k: usize| lanes(|l| a[order[l][k]][l]);
+    let pick_i = |a: &[[i64; 4]; 3], k: usize| -> [i64; 4] { std::array::from_fn(|l| a[order[l][k]][l]) };
+    let (cx, cy) = ([pick_i(&sx, 0), pick_i(&sx, 1), pick_i(&sx, 2)], [pick_i(&sy, 0), pick_i(&sy, 1), pick_i(&sy, 2)]);
     // `setup_geometry`'s plane factors.
     let s = SUB as f64;
     let x1 = lanes(|l| (cx[1][l] - cx[0][l]) as f64 / s);
@@ -142,17 +143,15 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         let dy = lanes(|l| (d2[l] * x1[l] - d1[l] * x2[l]) * inv_d[l]);
         [f0, dx, dy]
     };
-    let z = canon.floats(&zw);
-    let zp = plane(z[0], z[1], z[2]);
-    let w = canon.floats(&iw);
+    let zp = plane(pick(&zw, 0), pick(&zw, 1), pick(&zw, 2));
+    let w = [pick(&iw, 0), pick(&iw, 1), pick(&iw, 2)];
     let wp = plane(w[0], w[1], w[2]);
     let at = |p: &[L; 3], l: usize| Plane { c: p[0][l], dx: p[1][l], dy: p[2][l] };
     for (l, c) in cov.iter().enumerate() {
         let Some(c) = c else { continue };
         // The varyings' planes of this lane, a varying a lane (`PlaneSource::fill`'s loop):
         // f/w at the canonical vertices, then `plane_of`'s operations in its order.
-        let order = canon.order(l);
-        let v = |k: usize| &o[l][order[k]].varyings;
+        let v = |k: usize| &o[l][order[l][k]].varyings;
         let (v0, v1, v2) = (v(0), v(1), v(2));
         let (w0, w1, w2) = (w[0][l], w[1][l], w[2][l]);
         let (x1, y1, x2, y2, inv_d) = (x1[l], y1[l], x2[l], y2[l], inv_d[l]);
@@ -183,123 +182,6 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     true
 }
 
-/// Each lane's canonical vertex order (`canonical_order`'s). With `SELECTS` (the AVX2
-/// compilation) as lane masks, so that the canonical vertices are picked from the
-/// submission-order lanes by selects — counter-clockwise: vertices 1 and 2 swapped in a lane
-/// of negative doubled area; then rotated to start at the lowest (y, then x) vertex, the first
-/// such — instead of one bounds-checked scalar load a lane through an index (AVX2: −10 M
-/// instructions a draw of (a)). Without, `canonical_order` itself and the loads: SSE2 has no
-/// 64-bit compare or blend, and its selects cost more than the loads (+5 M).
-struct Canonical<const SELECTS: bool> {
-    /// All ones where the lane's triangle is clockwise.
-    clockwise: [u64; 4],
-    /// All ones where the lowest vertex is counter-clockwise vertex 1, or 2.
-    first1: [u64; 4],
-    first2: [u64; 4],
-    /// Without `SELECTS`: lane l's `canonical_order`.
-    order: [[usize; 3]; 4],
-}
-
-impl<const SELECTS: bool> Canonical<SELECTS> {
-    #[inline(always)]
-    fn new(sx: &[[i64; 4]; 3], sy: &[[i64; 4]; 3], clockwise: [u64; 4]) -> Canonical<SELECTS> {
-        if !SELECTS {
-            let order = std::array::from_fn(|l| {
-                let xy = [[sx[0][l], sy[0][l]], [sx[1][l], sy[1][l]], [sx[2][l], sy[2][l]]];
-                // (Only the sign of the area is read.)
-                canonical_order(xy, if clockwise[l] != 0 { -1 } else { 1 })
-            });
-            return Canonical { clockwise, first1: [0; 4], first2: [0; 4], order };
-        }
-        let (x, y) = (Self::ccw(sx, clockwise), Self::ccw(sy, clockwise));
-        // `canonical_order`'s (y, x) < (y', x'), lane by lane.
-        let below = |(xa, ya): ([i64; 4], [i64; 4]), (xb, yb): ([i64; 4], [i64; 4])| -> [u64; 4] {
-            std::array::from_fn(|l| if (ya[l] < yb[l]) | ((ya[l] == yb[l]) & (xa[l] < xb[l])) { !0 } else { 0 })
-        };
-        let low01 = below((x[1], y[1]), (x[0], y[0]));
-        let pick = |a: &[[i64; 4]; 3]| -> [i64; 4] { std::array::from_fn(|l| sel(low01[l], a[1][l], a[0][l])) };
-        let first2 = below((x[2], y[2]), (pick(&x), pick(&y)));
-        let first1: [u64; 4] = std::array::from_fn(|l| !first2[l] & low01[l]);
-        Canonical { clockwise, first1, first2, order: [[0; 3]; 4] }
-    }
-
-    /// The counter-clockwise order of submission-order lanes (1 and 2 swapped where clockwise).
-    #[inline(always)]
-    fn ccw<T: Copy + Bits>(a: &[[T; 4]; 3], clockwise: [u64; 4]) -> [[T; 4]; 3] {
-        let swap = |p: &[T; 4], q: &[T; 4]| -> [T; 4] { std::array::from_fn(|l| T::sel(clockwise[l], p[l], q[l])) };
-        [a[0], swap(&a[2], &a[1]), swap(&a[1], &a[2])]
-    }
-
-    /// Canonical vertex k of each lane from the submission-order lanes `a`.
-    #[inline(always)]
-    fn apply<T: Copy + Bits>(&self, a: &[[T; 4]; 3]) -> [[T; 4]; 3] {
-        if !SELECTS {
-            let pick = |k: usize| -> [T; 4] { std::array::from_fn(|l| a[self.order[l][k]][l]) };
-            return [pick(0), pick(1), pick(2)];
-        }
-        let c = Self::ccw(a, self.clockwise);
-        // Vertex k is counter-clockwise vertex (first + k) mod 3.
-        let rot = |k: usize| -> [T; 4] {
-            std::array::from_fn(|l| {
-                T::sel(self.first1[l], c[(1 + k) % 3][l], T::sel(self.first2[l], c[(2 + k) % 3][l], c[k][l]))
-            })
-        };
-        [rot(0), rot(1), rot(2)]
-    }
-
-    #[inline(always)]
-    fn ints(&self, a: &[[i64; 4]; 3]) -> [[i64; 4]; 3] {
-        self.apply(a)
-    }
-
-    #[inline(always)]
-    fn floats(&self, a: &[L; 3]) -> [L; 3] {
-        self.apply(a)
-    }
-
-    /// Lane l's order as indices (`canonical_order`'s answer: vertex k is vertex order[k]).
-    #[inline(always)]
-    fn order(&self, l: usize) -> [usize; 3] {
-        if !SELECTS {
-            return self.order[l];
-        }
-        let ccw = if self.clockwise[l] != 0 { [0, 2, 1] } else { [0, 1, 2] };
-        let first = if self.first2[l] != 0 {
-            2
-        } else if self.first1[l] != 0 {
-            1
-        } else {
-            0
-        };
-        [ccw[first], ccw[(first + 1) % 3], ccw[(first + 2) % 3]]
-    }
-}
-
-/// x where the mask m is all ones, y where it is zero, bit for bit.
-#[inline(always)]
-fn sel(m: u64, x: i64, y: i64) -> i64 {
-    ((x as u64 & m) | (y as u64 & !m)) as i64
-}
-
-/// Values picked by bit masks (`sel`): no arithmetic, so every bit is kept.
-trait Bits {
-    fn sel(m: u64, x: Self, y: Self) -> Self;
-}
-
-impl Bits for i64 {
-    #[inline(always)]
-    fn sel(m: u64, x: i64, y: i64) -> i64 {
-        sel(m, x, y)
-    }
-}
-
-impl Bits for f64 {
-    #[inline(always)]
-    fn sel(m: u64, x: f64, y: f64) -> f64 {
-        f64::from_bits(sel(m, x.to_bits() as i64, y.to_bits() as i64) as u64)
-    }
-}
-
 /// Assembly of the triangles `idx` (three indices each; `idx.len()` a multiple of 12), the
 /// first numbered `first_no` in the draw: vertices shaded here, four triangles set up at once
 /// (`setup4`), a four the lanes refuse one by one (`assemble_triangle`, in order). Returns how
@@ -326,7 +208,7 @@ pub(super) fn assemble_fours<const V: usize, VS: VertexShader<V>>(
 }
 
 macro_rules! assemble_fours_for {
-    ($avx2:literal, $(#[$attr:meta])* $name:ident) => {
+    ($(#[$attr:meta])* $name:ident) => {
         $(#[$attr])*
         fn $name<const V: usize, VS: VertexShader<V>>(
             vs: &VS,
@@ -337,18 +219,16 @@ macro_rules! assemble_fours_for {
             clamp: [i64; 4],
             out: &mut Assembled<V>,
         ) -> usize {
-            assemble_fours_body::<V, VS, $avx2>(vs, vertices, idx, first_no, state, clamp, out)
+            assemble_fours_body(vs, vertices, idx, first_no, state, clamp, out)
         }
     };
 }
 
 assemble_fours_for!(
-    false,
     #[inline(never)]
     assemble_fours_baseline
 );
 assemble_fours_for!(
-    true,
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
@@ -356,7 +236,7 @@ assemble_fours_for!(
 );
 
 #[inline(always)]
-fn assemble_fours_body<const V: usize, VS: VertexShader<V>, const AVX2: bool>(
+fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
     vs: &VS,
     vertices: &[VS::Vertex],
     idx: &[u32],
@@ -378,7 +258,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>, const AVX2: bool>(
             }
         }
         let st = state;
-        if setup4::<V, AVX2>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, |r| out.push_record(r)) {
+        if setup4(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, |r| out.push_record(r)) {
             continue;
         }
         for (t, o) in o.iter().enumerate() {
@@ -491,16 +371,7 @@ mod tests {
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
             let mut got = Vec::new();
-            let ok = setup4::<4, false>(&o, &vp, cull, ff, clamp, flat, |r| got.push(r));
-            // The selects' form (the AVX2 compilation's, here compiled for the baseline) gives
-            // the same records.
-            let mut picked = Vec::new();
-            assert_eq!(setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, |r| picked.push(r)), ok, "case {case}");
-            assert_eq!(
-                picked.iter().map(bits).collect::<Vec<_>>(),
-                got.iter().map(bits).collect::<Vec<_>>(),
-                "case {case}"
-            );
+            let ok = setup4(&o, &vp, cull, ff, clamp, flat, |r| got.push(r));
             if !ok {
                 assert!(got.is_empty(), "case {case}: refused after pushing");
                 refused += 1;
