@@ -739,14 +739,22 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
     // grids: 10-pixel cells, 2-pixel cells (the small-triangle coverage masks), and cells
     // wider than two tiles (records even with shared vertices); one varying flat. (The
     // unshared corners are shaded in assembly; a third form shares each cell's diagonal and
-    // is shaded before it.)
-    for (case, (n, w, h)) in [(12, 96, 80), (60, 150, 120), (4, 420, 300)].into_iter().enumerate() {
+    // is shaded before it.) A fourth grid has its corners exactly on pixel centres, 2 pixels
+    // apart (w = 1): every edge runs through centres, so the tie rule decides on every one —
+    // the small triangles' block masks from their records among them.
+    for (case, (n, w, h)) in [(12, 96, 80), (60, 150, 120), (4, 420, 300), (44, 96, 96)].into_iter().enumerate() {
         let mut rng = TestRng(17 + case as u64);
         let mut v: Vec<[f32; 8]> = vec![];
+        let centres = case == 3;
         for j in 0..n {
             for i in 0..n {
-                let (x, y) = (i as f32 / (n - 1) as f32 * 2.4 - 1.2, j as f32 / (n - 1) as f32 * 2.4 - 1.2);
-                let w = 1.0 + rng.f() * 0.5;
+                let (x, y) = if centres {
+                    let at = |k: usize, size: usize| ((3 + 2 * k) as f32 + 0.5) * 2.0 / size as f32 - 1.0;
+                    (at(i, w), at(j, h))
+                } else {
+                    (i as f32 / (n - 1) as f32 * 2.4 - 1.2, j as f32 / (n - 1) as f32 * 2.4 - 1.2)
+                };
+                let w = if centres { 1.0 } else { 1.0 + rng.f() * 0.5 };
                 let z = rng.f() * 2.0 - 1.0;
                 let mut p = [x * w, y * w, z * w, w, rng.f(), rng.f(), 0.0, 0.0];
                 match (i * 7 + j * 3) % 29 {

@@ -783,6 +783,11 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         if e & RECORD != 0 {
             match b.records.get(e) {
                 Record::Tri(rec) => {
+                    // A small triangle in the common state goes from its record to its quads;
+                    // any other is expanded to its setup first (the same pixels either way).
+                    if scan::raster_small_record(isa, tile, r, rec, state, fs, flat) {
+                        return;
+                    }
                     let geom = rec.geom();
                     scan::raster_triangle_with(isa, tile, r, &geom, &rec.var_w, state, fs, flat);
                 }

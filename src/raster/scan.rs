@@ -10,7 +10,7 @@
 use super::fragment::write_color;
 use super::isa::Isa;
 use super::lanes::{F4, M4};
-use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, set_flat_planes};
+use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
 use super::shader::{FragmentShader, Interpolant, Quad};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
@@ -230,6 +230,87 @@ raster_triangle_for!(
     raster_triangle_avx2
 );
 
+/// A lane-setup record (`TriRecord`) drawn straight into its tile when it is the common small
+/// case — its box in the tile inside one block of 4×4 quads, the triangle at most
+/// `BLOCK_EXTENT` across, and `block_quads`'s configuration: its coverage from the record's
+/// vertices (`TriRecord::block_mask`), its quads by `block_quads`, as `raster_triangle_with`
+/// draws them after expanding the record (`TriRecord::geom`), without the edge functions in
+/// i64, their bounds and the state's other cases. False, having drawn nothing, when it is
+/// not such a record: the caller then takes `raster_triangle_with`. Compiled per instruction
+/// set, as `raster_triangle_with`.
+#[inline(always)]
+pub(crate) fn raster_small_record<const V: usize, FS: FragmentShader<V>>(
+    isa: Isa,
+    tile: &mut TileMut,
+    r: &TileRect,
+    rec: &TriRecord<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if isa.is_avx2() {
+        // SAFETY: an `Isa` says AVX2 only where the CPU has it.
+        return unsafe { small_record_avx2(tile, r, rec, state, fs, flat_mask) };
+    }
+    let _ = isa;
+    small_record_baseline(tile, r, rec, state, fs, flat_mask)
+}
+
+macro_rules! small_record_for {
+    ($avx2:literal, $(#[$attr:meta])* $name:ident) => {
+        $(#[$attr])*
+        fn $name<const V: usize, FS: FragmentShader<V>>(
+            tile: &mut TileMut,
+            r: &TileRect,
+            rec: &TriRecord<V>,
+            state: &RasterState,
+            fs: &FS,
+            flat_mask: u64,
+        ) -> bool {
+            small_record_body::<V, FS, $avx2>(tile, r, rec, state, fs, flat_mask)
+        }
+    };
+}
+
+small_record_for!(
+    false,
+    #[inline(never)]
+    small_record_baseline
+);
+small_record_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    small_record_avx2
+);
+
+#[inline(always)]
+fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    rec: &TriRecord<V>,
+    state: &RasterState,
+    fs: &FS,
+    flat_mask: u64,
+) -> bool {
+    // The box in this tile, and its block, as `raster_triangle_body` finds them.
+    let bb = rec.bbox;
+    let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
+    let b = [x0, y0, x1, y1];
+    let (xb, yb) = (x0 & !1, y0 & !1);
+    if b[2] - xb > MASK_COLUMNS || b[3] - yb > MASK_ROWS || !block_quads_apply::<V, FS>(tile, state) {
+        return false;
+    }
+    let Some(block) = rec.block_mask::<AVX2>(xb, yb, b) else { return false };
+    let v = rec.xy[0];
+    let tri =
+        QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front };
+    block_quads_for(tile, r, tri, &mut &rec.var_w, fs, flat_mask, &Block::of(xb, yb, block), state);
+    true
+}
+
 #[inline(always)]
 fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     tile: &mut TileMut,
@@ -302,43 +383,14 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // Byte i: row yb + i, bit j: column xb + j. (Moving the rows by one column cannot
         // carry a bit into the next byte: then x1 − x0 ≤ 7, so bit 7 of every row is clear.)
         let block = (m.bits() << (x0 - xb)) << (8 * (y0 - yb));
-        const EVEN_ROWS: u64 = 0x00ff_00ff_00ff_00ff;
-        let (lower, upper) = (block & EVEN_ROWS, (block >> 8) & EVEN_ROWS);
-        // Bit 16·k + 2·j: quad (j, k) of the block has a covered lane. Visited in increasing
-        // bit order: row pairs upwards, each left to right, as the loop below visits them.
-        let pairs = lower | upper;
-        let mut quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
+        let blk = Block::of(xb, yb, block);
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
-        let stencil = state.stencil_test && tile.stencil.is_some();
-        if !FS::DISCARDS
-            && state.depth_test
-            && !stencil
-            && tile.depth.is_some()
-            && tile.color.is_some()
-            && state.color_mask == [true; 4]
-        {
-            let blk = Block { xb, yb, lower, upper, quads };
-            let write = state.depth_write;
-            macro_rules! quads {
-                ($test:expr) => {
-                    block_quads(tile, r, tri, &mut planes, fs, flat_mask, &blk, write, $test)
-                };
-            }
-            use super::state::CompareFunc as F;
-            match state.depth_func {
-                // No fragment passes: nothing is written.
-                F::Never => {}
-                F::Less => quads!(|z: F4, d: F4| z.lt(d).bits()),
-                F::Equal => quads!(|z: F4, d: F4| z.eq(d).bits()),
-                F::LessEqual => quads!(|z: F4, d: F4| z.le(d).bits()),
-                F::Greater => quads!(|z: F4, d: F4| d.lt(z).bits()),
-                F::NotEqual => quads!(|z: F4, d: F4| !z.eq(d).bits() & 0xf),
-                F::GreaterEqual => quads!(|z: F4, d: F4| d.le(z).bits()),
-                F::Always => quads!(|_: F4, _: F4| 0xf),
-            }
+        if block_quads_apply::<V, FS>(tile, state) {
+            block_quads_for(tile, r, QuadSetup::of(tri), &mut planes, fs, flat_mask, &blk, state);
             return;
         }
+        let Block { lower, upper, mut quads, .. } = blk;
         while quads != 0 {
             let b = quads.trailing_zeros();
             quads &= quads - 1;
@@ -462,6 +514,83 @@ fn depth_block(
     }
 }
 
+/// What `block_quads` reads of a triangle's setup besides its varyings: its origin, its
+/// depth and 1/w planes, its facing (a `TriGeom`'s, or a record's own).
+#[derive(Clone, Copy)]
+struct QuadSetup<'a> {
+    origin: [f64; 2],
+    z: &'a Plane,
+    inv_w: &'a Plane,
+    front: bool,
+}
+
+impl<'a> QuadSetup<'a> {
+    #[inline(always)]
+    fn of(t: &'a TriGeom) -> QuadSetup<'a> {
+        QuadSetup { origin: t.origin, z: &t.z, inv_w: &t.inv_w, front: t.front }
+    }
+}
+
+impl Block {
+    /// The block of 4×4 quads from (xb, yb) (even) with coverage `block` (byte i: row yb + i,
+    /// bit j: column xb + j).
+    #[inline(always)]
+    fn of(xb: i64, yb: i64, block: u64) -> Block {
+        const EVEN_ROWS: u64 = 0x00ff_00ff_00ff_00ff;
+        let (lower, upper) = (block & EVEN_ROWS, (block >> 8) & EVEN_ROWS);
+        // Bit 16·k + 2·j: quad (j, k) of the block has a covered lane. Visited in increasing
+        // bit order: row pairs upwards, each left to right, as the row loop visits them.
+        let pairs = lower | upper;
+        let quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
+        Block { xb, yb, lower, upper, quads }
+    }
+}
+
+/// Whether `block_quads` draws a block in this configuration: early depth test alone (no
+/// stencil, no discard), a depth and a colour buffer, every colour channel written.
+#[inline(always)]
+fn block_quads_apply<const V: usize, FS: FragmentShader<V>>(tile: &TileMut, state: &RasterState) -> bool {
+    let stencil = state.stencil_test && tile.stencil.is_some();
+    !FS::DISCARDS
+        && state.depth_test
+        && !stencil
+        && tile.depth.is_some()
+        && tile.color.is_some()
+        && state.color_mask == [true; 4]
+}
+
+/// `block_quads` with the state's depth function and write mask (`block_quads_apply` holds).
+#[inline(always)]
+fn block_quads_for<const V: usize, FS: FragmentShader<V>>(
+    tile: &mut TileMut,
+    r: &TileRect,
+    tri: QuadSetup<'_>,
+    planes: &mut impl VaryingPlanes<V>,
+    fs: &FS,
+    flat_mask: u64,
+    blk: &Block,
+    state: &RasterState,
+) {
+    let write = state.depth_write;
+    macro_rules! quads {
+        ($test:expr) => {
+            block_quads(tile, r, tri, planes, fs, flat_mask, blk, write, $test)
+        };
+    }
+    use super::state::CompareFunc as F;
+    match state.depth_func {
+        // No fragment passes: nothing is written.
+        F::Never => {}
+        F::Less => quads!(|z: F4, d: F4| z.lt(d).bits()),
+        F::Equal => quads!(|z: F4, d: F4| z.eq(d).bits()),
+        F::LessEqual => quads!(|z: F4, d: F4| z.le(d).bits()),
+        F::Greater => quads!(|z: F4, d: F4| d.lt(z).bits()),
+        F::NotEqual => quads!(|z: F4, d: F4| !z.eq(d).bits() & 0xf),
+        F::GreaterEqual => quads!(|z: F4, d: F4| d.le(z).bits()),
+        F::Always => quads!(|_: F4, _: F4| 0xf),
+    }
+}
+
 /// Masks over a row pair of pixels' eight channels: index bit 0, the left pixel; bit 1, the
 /// right one.
 const ROW_MASKS: [[u32; 8]; 4] = {
@@ -508,7 +637,7 @@ struct Block {
 fn block_quads<const V: usize, FS: FragmentShader<V>>(
     tile: &mut TileMut,
     r: &TileRect,
-    tri: &TriGeom,
+    tri: QuadSetup<'_>,
     planes: &mut impl VaryingPlanes<V>,
     fs: &FS,
     flat_mask: u64,

@@ -319,7 +319,7 @@ fn edge_functions(v: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3]) {
 
 /// A snapped vertex in pixels (exact: a multiple of 1/SUB far below 2^53).
 #[inline(always)]
-fn origin_of(v: [i64; 2]) -> [f64; 2] {
+pub(crate) fn origin_of(v: [i64; 2]) -> [f64; 2] {
     let s = SUB as f64;
     [v[0] as f64 / s, v[1] as f64 / s]
 }
@@ -383,6 +383,87 @@ impl<const V: usize> TriRecord<V> {
             front: self.front,
         }
     }
+}
+
+/// The widest and tallest (in sub-pixels) a record's triangle may be for `block_mask`: its
+/// edge values over a block are then far inside i32.
+const BLOCK_EXTENT: i32 = 16 * SUB as i32;
+
+impl<const V: usize> TriRecord<V> {
+    /// The coverage of a small triangle in the block of 8×8 pixels from (xb, yb), inside the
+    /// pixels [x0, x1) × [y0, y1) (its box in the tile, within the block): byte r is row
+    /// yb + r, bit c column xb + c — the mask `TriGeom::mask_rows` gives there, shifted into
+    /// the block. From the vertices directly: edge i's function written from its own first
+    /// vertex, E(p) = −dy·(px − xi) + dx·(py − yi) − bias, is the setup's (`edge_functions`:
+    /// a·px + b·py + c with c = dy·xi − dx·yi − bias) term for term, and for a triangle at
+    /// most `BLOCK_EXTENT` wide and tall every value over the block is below 2^27 in
+    /// magnitude, so the i32 lanes are exact. None for a larger triangle.
+    #[inline(always)]
+    pub fn block_mask<const AVX2: bool>(&self, xb: i64, yb: i64, [x0, y0, x1, y1]: [i64; 4]) -> Option<u64> {
+        let v = self.xy;
+        let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
+        let (ymin, ymax) = (v[0][1].min(v[1][1]).min(v[2][1]), v[0][1].max(v[1][1]).max(v[2][1]));
+        // (Wrapping: a far vertex's difference may not fit i32, and then the test fails.)
+        if xmax.wrapping_sub(xmin) as u32 > BLOCK_EXTENT as u32 || ymax.wrapping_sub(ymin) as u32 > BLOCK_EXTENT as u32
+        {
+            return None;
+        }
+        // The block's first centre (bounded by the box, which is near the vertices).
+        let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
+        let (mut k, mut sx, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
+        for i in 0..3 {
+            let (p, q) = (v[i], v[(i + 1) % 3]);
+            let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+            // `edge_functions`' bias, in i32: 1 for an exclusive edge, (dy, dx) ≥ (0, 0).
+            let key = dy + (dx >> 31);
+            let bias = 1 + (key >> 31);
+            k[i] = -dy * (px - p[0]) + dx * (py - p[1]) - bias;
+            (sx[i], dk[i]) = (-dy * SUB as i32, dx * SUB as i32);
+        }
+        let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
+        let bits = rows_for::<AVX2>(k, sx, dk, y1 - yb, window);
+        // Row yb is outside the box when y0 is odd.
+        Some(if y0 > yb { bits & !0xff } else { bits })
+    }
+}
+
+/// The masks of `rows` rows of eight columns (byte r: row r, bit c: column c, within
+/// `window`): a column is covered where no edge value k[i] + c·sx[i] + r·dk[i] is negative,
+/// every value exact in i32 (the callers' bounds). In 256-bit lanes (`rows_avx2`) in code
+/// compiled for AVX2, else in portable lanes — the same integers, so the same masks
+/// (`mask_rows_are_the_spans` and `block_masks_are_the_coverage` run both).
+#[inline(always)]
+fn rows_for<const AVX2: bool>(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
+    // (The portable lanes' build has no AVX2 form.)
+    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+    if AVX2 {
+        // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+        // CPU has it (raster::isa).
+        return unsafe { rows_avx2(k, sx, dk, rows, window) };
+    }
+    rows_portable(k, sx, dk, rows, window)
+}
+
+/// `rows_avx2`'s masks in portable lanes (`covered`): eight columns k[i] + c·sx[i] of each
+/// edge, four by additions and four more by one step of four, each row dk[i] more.
+#[inline(always)]
+fn rows_portable(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
+    let mut e: EdgeLanes = [[0i32; MASK_COLUMNS as usize]; 3];
+    for i in 0..3 {
+        let lo = [k[i], k[i] + sx[i], k[i] + 2 * sx[i], k[i] + 3 * sx[i]];
+        let sx4 = 4 * sx[i];
+        e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
+    }
+    let mut bits = 0u64;
+    for r in 0..rows {
+        bits |= (covered(&e) as u64 & window) << (8 * r);
+        for i in 0..3 {
+            for c in 0..MASK_COLUMNS as usize {
+                e[i][c] += dk[i];
+            }
+        }
+    }
+    bits
 }
 
 /// The canonical vertex order of a triangle of snapped vertices `v` (submission order) with
@@ -733,11 +814,8 @@ impl TriGeom {
             return None;
         }
         let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
-        // Each edge's value at the window's first centre, its step a column and a row, and
-        // its values over the window's eight columns (the portable rows'; unused, and left
-        // out by the compiler, in the AVX2 form).
+        // Each edge's value at the window's first centre, its step a column and a row.
         let (mut k0, mut sx0, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
-        let mut e: EdgeLanes = [[0i32; MASK_COLUMNS as usize]; 3];
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
             let (ua, ub) = (a.unsigned_abs(), b.unsigned_abs());
@@ -753,32 +831,10 @@ impl TriGeom {
             if most > i32::MAX as u64 {
                 return None;
             }
-            // Exact in i32 now (bounded above): four columns by additions, four more by one
-            // step of four.
-            let (k, sx) = (k as i32, sx as i32);
-            (k0[i], sx0[i], dk[i]) = (k, sx, sy as i32);
-            let lo = [k, k + sx, k + 2 * sx, k + 3 * sx];
-            let sx4 = 4 * sx;
-            e[i] = [lo[0], lo[1], lo[2], lo[3], lo[0] + sx4, lo[1] + sx4, lo[2] + sx4, lo[3] + sx4];
+            // Exact in i32 now (bounded above).
+            (k0[i], sx0[i], dk[i]) = (k as i32, sx as i32, sy as i32);
         }
-        let window = (1u64 << n) - 1;
-        // (The portable lanes' build has no AVX2 form: it takes the loop below.)
-        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
-        if AVX2 {
-            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
-            // CPU has it (raster::isa).
-            let bits = unsafe { rows_avx2(k0, sx0, dk, rows, window) };
-            return Some(MaskRows { bits, xlo });
-        }
-        let mut bits = 0u64;
-        for r in 0..rows {
-            bits |= (covered(&e) as u64 & window) << (8 * r);
-            for i in 0..3 {
-                for c in 0..MASK_COLUMNS as usize {
-                    e[i][c] += dk[i];
-                }
-            }
-        }
+        let bits = rows_for::<AVX2>(k0, sx0, dk, rows, (1u64 << n) - 1);
         Some(MaskRows { bits, xlo })
     }
 }
@@ -1212,6 +1268,76 @@ mod tests {
         }
         assert!(taken > 30_000 && refused > 5_000 && spanned > 20_000, "{taken} taken, {refused} refused, {spanned}");
         assert!(avx2.is_none() || wide_checked == taken, "{wide_checked} of {taken} checked in AVX2");
+    }
+
+    /// A small record's block coverage (`TriRecord::block_mask`, both forms) is the triangle's
+    /// coverage of each pixel centre in the box, over triangles from 3 to 20 pixels across and
+    /// far-reaching ones clamped to a few (past `BLOCK_EXTENT` refused), corners on pixel centres half the time (edges through
+    /// centres: the tie rule), far from the origin, clamped boxes, every block and tile place.
+    #[test]
+    fn block_masks_are_the_coverage() {
+        let mut rng = crate::test_rng::XorShift::new(0x5be0_cd19_137e_2179u64);
+        let mut rnd = move |n: i64| rng.below(n);
+        let avx2 = crate::raster::isa::Isa::avx2();
+        let (mut taken, mut refused, mut covered) = (0, 0, 0);
+        for case in 0..60_000 {
+            // (The last, far-reaching and clamped to a few pixels: the i32 lanes would wrap.)
+            let size = [3, 5, 8, 12, 16, 20, 1 << 14][case % 7] * SUB;
+            let centres = case % 2 == 0;
+            let (ox, oy) = (rnd(4000) * SUB, rnd(3000) * SUB);
+            let vert = |x: i64, y: i64| WinVert::<1> { x, y, z: 0.5, inv_w: 1.0, var_w: [0.25] };
+            let mut c = |o: i64| o + if centres { (rnd(size) / SUB) * SUB + HALF } else { rnd(size) };
+            let v = [vert(c(ox), c(oy)), vert(c(ox), c(oy)), vert(c(ox), c(oy))];
+            let clamp = if case % 5 == 0 || size > 20 * SUB {
+                // A few pixels somewhere inside the vertices' box.
+                let lo = |k: fn(&WinVert<1>) -> i64| v.iter().map(k).min().unwrap() / SUB;
+                let hi = |k: fn(&WinVert<1>) -> i64| v.iter().map(k).max().unwrap() / SUB;
+                let (cx, cy) = (
+                    lo(|p| p.x) + rnd(hi(|p| p.x) - lo(|p| p.x) + 1),
+                    lo(|p| p.y) + rnd(hi(|p| p.y) - lo(|p| p.y) + 1),
+                );
+                [cx - rnd(3), cy - rnd(3), cx + 1 + rnd(6), cy + 1 + rnd(6)]
+            } else {
+                [0, 0, 1 << 20, 1 << 20]
+            };
+            let cull = [CullFace::None, CullFace::Back][case % 2];
+            let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], cull, FrontFace::Ccw, None, clamp) else { continue };
+            let rec = TriRecord::of(&t).expect("small coordinates");
+            // A tile the box reaches (64-pixel tiles), the box clipped to it, its block.
+            let b = t.geom.bbox.map(|c| c as i64);
+            let (tx, ty) = ((b[0] + rnd(b[2] - b[0])) >> 6 << 6, (b[1] + rnd(b[3] - b[1])) >> 6 << 6);
+            let (x0, y0, x1, y1) = (b[0].max(tx), b[1].max(ty), b[2].min(tx + 64), b[3].min(ty + 64));
+            let (xb, yb) = (x0 & !1, y0 & !1);
+            if x0 >= x1 || y0 >= y1 || x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS {
+                continue;
+            }
+            let got = rec.block_mask::<false>(xb, yb, [x0, y0, x1, y1]);
+            if let Some(a) = avx2 {
+                let _ = a;
+                assert_eq!(rec.block_mask::<true>(xb, yb, [x0, y0, x1, y1]), got, "case {case}: the AVX2 form");
+            }
+            let Some(got) = got else {
+                let xy = rec.xy;
+                let span =
+                    |k: usize| (xy.iter().map(|p| p[k]).max().unwrap() - xy.iter().map(|p| p[k]).min().unwrap()) as i64;
+                assert!(span(0).max(span(1)) > 16 * SUB, "case {case}: a small triangle refused");
+                refused += 1;
+                continue;
+            };
+            let mut want = 0u64;
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    want |= (t.geom.covers(x, y) as u64) << (8 * (y - yb) + (x - xb));
+                }
+            }
+            assert_eq!(got, want, "case {case}: {:?}, box {:?} in block ({xb}, {yb})", rec.xy, [x0, y0, x1, y1]);
+            taken += 1;
+            covered += want.count_ones();
+        }
+        assert!(
+            taken > 15_000 && refused > 60 && covered > 50_000,
+            "{taken} taken, {refused} refused, {covered} covered"
+        );
     }
 
     /// The tie rule's bias from shifts is the rule as written: an edge is inclusive iff it runs
