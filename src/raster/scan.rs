@@ -298,12 +298,11 @@ fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     // The box in this tile, and its block, as `raster_triangle_body` finds them.
     let bb = rec.bbox;
     let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
-    let b = [x0, y0, x1, y1];
     let (xb, yb) = (x0 & !1, y0 & !1);
-    if b[2] - xb > MASK_COLUMNS || b[3] - yb > MASK_ROWS || !block_quads_apply::<V, FS>(tile, state) {
+    if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS || !block_quads_apply::<V, FS>(tile, state) {
         return false;
     }
-    let Some(block) = rec.block_mask::<AVX2>(xb, yb, b) else { return false };
+    let Some(block) = rec.block_mask::<AVX2>(xb, yb, [x0, y0, x1, y1]) else { return false };
     let v = rec.xy[0];
     let tri =
         QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front };

@@ -403,7 +403,7 @@ impl<const V: usize> TriRecord<V> {
         let v = self.xy;
         let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
         let (ymin, ymax) = (v[0][1].min(v[1][1]).min(v[2][1]), v[0][1].max(v[1][1]).max(v[2][1]));
-        // (Wrapping: a far vertex's difference may not fit i32, and then the test fails.)
+        // (A difference that does not fit i32 wraps, but read as u32 it is still exact.)
         if xmax.wrapping_sub(xmin) as u32 > BLOCK_EXTENT as u32 || ymax.wrapping_sub(ymin) as u32 > BLOCK_EXTENT as u32
         {
             return None;
