@@ -870,16 +870,22 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
     let lane = |i: usize| _mm256_add_epi32(_mm256_set1_epi32(k[i]), _mm256_mullo_epi32(c, _mm256_set1_epi32(sx[i])));
     let (mut e0, mut e1, mut e2) = (lane(0), lane(1), lane(2));
     let (d0, d1, d2) = (_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2]));
+    // All eight rows, without a branch on how many are wanted (the loop's exit, at a row
+    // count that changes from triangle to triangle, was mispredicted), the rows past `rows`
+    // masked off after: their values may wrap, and are never read.
     let mut bits = 0u64;
-    for r in 0..rows {
+    for r in 0..MASK_ROWS {
         let any_negative = _mm256_or_si256(_mm256_or_si256(e0, e1), e2);
         let inside = !(_mm256_movemask_ps(_mm256_castsi256_ps(any_negative)) as u32) & 0xff;
-        bits |= (inside as u64 & window) << (8 * r);
+        bits |= (inside as u64) << (8 * r);
         e0 = _mm256_add_epi32(e0, d0);
         e1 = _mm256_add_epi32(e1, d1);
         e2 = _mm256_add_epi32(e2, d2);
     }
-    bits
+    // Rows 0 … rows − 1 (rows ≤ 8), each within the window.
+    let row_window = window * 0x0101_0101_0101_0101;
+    let wanted = if rows >= MASK_ROWS { !0 } else { (1u64 << (8 * rows)) - 1 };
+    bits & row_window & wanted
 }
 
 #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
