@@ -208,6 +208,38 @@ fn instruction_sets_give_identical_bytes() {
     assert!(base.1.iter().any(|&d| d != 1f32.to_bits()) && base.3.iter().any(|&d| d != 1f32.to_bits()));
 }
 
+/// A draw of 20,000 small triangles (the block path from records) is cut into chunks of
+/// 4,096, 2,500 and 1,024 triangles on 1, 2 and 8 threads (`draw` sizes them by the thread
+/// count): the same bytes every time, and serially.
+#[test]
+fn chunkings_give_identical_bytes() {
+    let (w, h) = (640, 360);
+    let mut rng = TestRng(7);
+    let mut v: Vec<[f32; 4]> = vec![];
+    for _ in 0..20_000 {
+        let (x, y, z, a) = (rng.f() * 630.0, rng.f() * 350.0, rng.f(), rng.f());
+        // Corners on pixel centres now and then (the tie rule on shared edges).
+        let (x, y) = if rng.f() < 0.3 { (x.floor() + 0.5, y.floor() + 0.5) } else { (x, y) };
+        let (dx, dy) = (1.0 + rng.f() * 6.0, 1.0 + rng.f() * 6.0);
+        v.extend([[x, y, z, a], [x + dx, y, z, a], [x, y + dy, z, a]]);
+    }
+    let idx: Vec<u32> = (0..v.len() as u32).collect();
+    let render = |exec: Exec| {
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        draw(&mut fb, &st, &WinVs { w: w as f32, h: h as f32 }, &AttrFs, &v, &idx, Topology::Triangles, exec).unwrap();
+        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
+        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+    };
+    let one = in_pool(1, || render(Exec::Parallel));
+    let drawn = one.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
+    assert!(drawn > w * h / 3, "{drawn} pixels drawn");
+    for t in [2, 8] {
+        assert!(in_pool(t, || render(Exec::Parallel)) == one, "{t} threads differ from 1");
+    }
+    assert!(render(Exec::Serial) == one);
+}
+
 #[test]
 fn threads_give_identical_bytes() {
     let (w, h) = (300, 200);

@@ -169,19 +169,28 @@ impl NextTile {
 /// and the pool dropped the last chunks' records: the next draw grew them again from
 /// nothing, 119 reallocations and 7 M instructions of copying a draw in the benchmark's (a).)
 mod pool {
-    use std::any::Any;
+    use std::any::{Any, TypeId};
     use std::sync::Mutex;
 
     const POOL_MAX: usize = 4096;
-    static POOL: Mutex<Vec<Box<dyn Any + Send>>> = Mutex::new(Vec::new());
+    /// The kept buffers, one stack per vector type (a draw uses about ten types), and how many
+    /// there are in all. (One list of every buffer, searched for the type at each `take`, had
+    /// `take` walk hundreds of them, at a mispredicted branch where the type first matched.)
+    struct Pool {
+        stacks: Vec<(TypeId, Vec<Box<dyn Any + Send>>)>,
+        len: usize,
+    }
+    static POOL: Mutex<Pool> = Mutex::new(Pool { stacks: Vec::new(), len: 0 });
 
     /// An empty vector, with the capacity of a returned one of its type if any.
     pub fn take<T: Send + 'static>() -> Vec<T> {
         let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-        match pool.iter().rposition(|b| b.is::<Vec<T>>()) {
-            Some(i) => *pool.swap_remove(i).downcast::<Vec<T>>().expect("checked by is"),
-            None => Vec::new(),
-        }
+        let id = TypeId::of::<Vec<T>>();
+        let Some(b) = pool.stacks.iter_mut().find(|(t, _)| *t == id).and_then(|(_, s)| s.pop()) else {
+            return Vec::new();
+        };
+        pool.len -= 1;
+        *b.downcast::<Vec<T>>().expect("kept under its own type")
     }
 
     /// Returns a vector's storage for a later `take` (its elements are dropped now).
@@ -191,8 +200,14 @@ mod pool {
             return;
         }
         let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-        if pool.len() < POOL_MAX {
-            pool.push(Box::new(v));
+        if pool.len >= POOL_MAX {
+            return;
+        }
+        pool.len += 1;
+        let id = TypeId::of::<Vec<T>>();
+        match pool.stacks.iter_mut().find(|(t, _)| *t == id) {
+            Some((_, s)) => s.push(Box::new(v)),
+            None => pool.stacks.push((id, vec![Box::new(v)])),
         }
     }
 }
@@ -677,11 +692,17 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // 2–4. Assembly, clipping, setup and binning, in chunks of consecutive primitives. Each
     // chunk keeps its primitives together with per-tile index lists (counting sort, so each
     // list stays in submission order); a tile later walks the chunks in order. Keeping a
-    // tile's primitives inside one chunk-sized array keeps the scan's reads in cache.
+    // tile's primitives inside one chunk-sized array keeps the scan's reads in cache. Chunks
+    // of 1,024 to 4,096 primitives, at least four a thread where the draw has that many:
+    // a tile walks each chunk's list of it, and with lists of a few entries the end of each
+    // was a mispredicted branch (1,024 for (a)'s 100K triangles: 98 lists a tile, ~4 entries
+    // each); fewer, longer chunks would leave a thread idle at the end of assembly. (Only
+    // the work's division depends on the thread count, never an image.)
     let clamp = clamp_rect(fb, state);
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
-    let chunk = 1024 * per;
+    let threads = if parallel { rayon::current_num_threads() } else { 1 };
+    let chunk = (indices.len() / per / (4 * threads)).clamp(1024, 4096) * per;
     // Triangles shaded where used, filled, without offset: the lanes' cases (setup_lanes.rs).
     let lanes = in_assembly
         && topology == Topology::Triangles
