@@ -854,3 +854,113 @@ fn shared_vertices_prepared_once_draw_what_unshared_ones_draw() {
         }
     }
 }
+
+/// Clip position and four varyings, passed through (vertex = the eight values).
+struct Vs4;
+impl VertexShader<4> for Vs4 {
+    type Vertex = [f32; 8];
+    fn shade(&self, v: &[f32; 8]) -> VsOut<4> {
+        VsOut { position: [v[0], v[1], v[2], v[3]], varyings: [v[4], v[5], v[6], v[7]] }
+    }
+}
+
+/// Writes (v0, v1, v2, v3) and reads varyings `reads` (a mask over the four), declaring
+/// `declares`: a shader reading more than it declares sees 0.0 for the rest.
+struct Fs4 {
+    reads: u64,
+    declares: u64,
+}
+impl FragmentShader<4> for Fs4 {
+    fn varyings_read(&self) -> u64 {
+        self.declares
+    }
+    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
+        let v = |k: usize| if self.reads & (1 << k) != 0 { f.varyings[k] } else { 0.25 };
+        Some([v(0), v(1), v(2), v(3)])
+    }
+    fn shade_quad(&self, q: &Quad<4>, _alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        let v = |k: usize| if self.reads & (1 << k) != 0 { q.varying(k) } else { [0.25; 4] };
+        let c = [v(0), v(1), v(2), v(3)];
+        std::array::from_fn(|l| Some([c[0][l], c[1][l], c[2][l], c[3][l]]))
+    }
+}
+
+/// `FragmentShader::varyings_read`: a shader declaring only the varyings it reads draws the
+/// bytes it draws declaring all of them, on every path — small triangles from records (their
+/// later lines, holding only undeclared planes, left unwritten over the kept slots of earlier
+/// draws), large ones, clipped ones, and shared vertices set up in the tiles; and a varying
+/// read but not declared reads as 0.0 everywhere, never as a plane left by an earlier draw
+/// that did read it (each case drawn right after a draw of all four, with other values).
+#[test]
+fn undeclared_varyings_are_left_out_and_read_as_zero() {
+    let (w, h) = (320, 200);
+    let mut rng = TestRng(91);
+    let mut soup: Vec<[f32; 8]> = vec![];
+    for k in 0..6000 {
+        // Mostly ~10-pixel triangles, some wide, some crossing the near plane (w < 0 corners).
+        let (x, y, z) = (rng.f() * 2.2 - 1.1, rng.f() * 2.2 - 1.1, rng.f() * 1.8 - 0.9);
+        let s = if k % 50 == 0 { 0.6 } else { 0.03 };
+        let wq = if k % 97 == 0 { [1.0, -0.5, 2.0] } else { [1.0, 1.0 + rng.f(), 1.0] };
+        let mut corner =
+            |dx: f32, dy: f32, w: f32| [(x + dx) * w, (y + dy) * w, z * w, w, rng.f(), rng.f(), rng.f(), rng.f()];
+        let c = [corner(0.0, 0.0, wq[0]), corner(s, 0.0, wq[1]), corner(0.0, s, wq[2])];
+        soup.extend(c);
+    }
+    let soup_idx: Vec<u32> = (0..soup.len() as u32).collect();
+    // A grid of shared vertices (prepared once, triangles set up in their tiles).
+    let n = 40;
+    let mut grid: Vec<[f32; 8]> = vec![];
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = (i as f32 / (n - 1) as f32 * 2.2 - 1.1, j as f32 / (n - 1) as f32 * 2.2 - 1.1);
+            let w = 1.0 + rng.f() * 0.5;
+            grid.push([x * w, y * w, (rng.f() * 1.8 - 0.9) * w, w, rng.f(), rng.f(), rng.f(), rng.f()]);
+        }
+    }
+    let mut grid_idx = vec![];
+    for j in 0..n as u32 - 1 {
+        for i in 0..n as u32 - 1 {
+            let a = j * n as u32 + i;
+            grid_idx.extend([a, a + 1, a + n as u32 + 1, a, a + n as u32 + 1, a + n as u32]);
+        }
+    }
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+    for (name, verts, idx) in [("soup", &soup, &soup_idx), ("grid", &grid, &grid_idx)] {
+        let render = |fs: &Fs4, vs: &[[f32; 8]]| {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            draw(&mut fb, &st, &Vs4, fs, vs, idx, Topology::Triangles, Exec::Parallel).unwrap();
+            fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect::<Vec<_>>()
+        };
+        // Other varying values for the draw of all four before each case.
+        let other: Vec<[f32; 8]> = verts.iter().map(|v| [v[0], v[1], v[2], v[3], 0.9, 0.8, 0.7, 0.6]).collect();
+        let all = Fs4 { reads: 0b1111, declares: u64::MAX };
+        for reads in [0b0001, 0b0011, 0b0101, 0b1000] {
+            render(&all, &other);
+            let declared = render(&Fs4 { reads, declares: reads }, verts);
+            render(&all, &other);
+            let undeclared = render(&Fs4 { reads, declares: u64::MAX }, verts);
+            assert!(declared == undeclared, "{name}, reads {reads:04b}: declaring fewer varyings changed the image");
+            let drawn = declared.iter().filter(|c| c[3] != 0).count();
+            assert!(drawn > w * h / 4, "{name}: {drawn} pixels drawn");
+            // Reading one more varying than declared: 0.0 there, the rest unchanged.
+            let extra = if reads & 0b0010 == 0 { 0b0010 } else { 0b0100 };
+            render(&all, &other);
+            let liar = render(&Fs4 { reads: reads | extra, declares: reads }, verts);
+            let k = extra.trailing_zeros() as usize;
+            for (p, (a, b)) in liar.iter().zip(&declared).enumerate() {
+                if b[3] == 0 {
+                    continue;
+                }
+                assert_eq!(
+                    a[k],
+                    0,
+                    "{name}, reads {reads:04b}: pixel {p}'s undeclared varying {k} is {}",
+                    f32::from_bits(a[k])
+                );
+                for c in (0..4).filter(|&c| c != k) {
+                    assert_eq!(a[c], b[c], "{name}, reads {reads:04b}: pixel {p}, channel {c}");
+                }
+            }
+        }
+    }
+}

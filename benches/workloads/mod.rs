@@ -22,6 +22,10 @@ impl VertexShader<4> for PassVs {
 /// no others, interpolated for the quad).
 pub struct FlatFs;
 impl FragmentShader<4> for FlatFs {
+    /// Varyings 0 and 1 (of the vertex shader's four).
+    fn varyings_read(&self) -> u64 {
+        0b11
+    }
     fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
         Some([f.varyings[0], f.varyings[1], 0.5, 1.0])
     }
@@ -52,6 +56,10 @@ impl PhongFs<'_> {
     }
 }
 impl FragmentShader<4> for PhongFs<'_> {
+    /// Varyings 0, 1 and 2 (of the vertex shader's four).
+    fn varyings_read(&self) -> u64 {
+        0b111
+    }
     fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
         let v = f.varyings;
         let lit = self.shadow.shadow_proj(&self.sampler, [v[0], v[1], v[2], 1.0]);

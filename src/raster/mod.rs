@@ -32,6 +32,7 @@ use clip::{ClipVert, clip_line, clip_triangle, outcode, outcode_f32};
 use line::Line;
 use scan::TileRect;
 use setup::{Tri, TriRecord, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
+use shader::VaryingMasks;
 pub use shader::{Fragment, FragmentShader, NoColor, Quad, VertexShader, VsOut};
 pub use state::{
     CompareFunc, CullFace, FrontFace, PolygonMode, PolygonOffset, RasterState, Rect, StencilFace, StencilOp, Viewport,
@@ -182,7 +183,8 @@ mod pool {
     }
     static POOL: Mutex<Pool> = Mutex::new(Pool { stacks: Vec::new(), len: 0 });
 
-    /// An empty vector, with the capacity of a returned one of its type if any.
+    /// A vector returned earlier, with its capacity (empty, unless returned by `give_kept`),
+    /// or a new one.
     pub fn take<T: Send + 'static>() -> Vec<T> {
         let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
         let id = TypeId::of::<Vec<T>>();
@@ -196,6 +198,16 @@ mod pool {
     /// Returns a vector's storage for a later `take` (its elements are dropped now).
     pub fn give<T: Send + 'static>(mut v: Vec<T>) {
         v.clear();
+        keep(v);
+    }
+
+    /// Returns a vector with its elements for a later `take`, which gets them back: storage
+    /// whose lines the next user need not write in full (`Records`).
+    pub fn give_kept<T: Copy + Send + 'static>(v: Vec<T>) {
+        keep(v);
+    }
+
+    fn keep<T: Send + 'static>(v: Vec<T>) {
         if v.capacity() == 0 {
             return;
         }
@@ -318,7 +330,11 @@ impl<const V: usize> Batch<V> {
 /// not write it, from memory; a 256-byte record at an 8-byte boundary spanned five lines
 /// instead of four ((a) 3–4 % faster aligned), and a `TriRecord` of four varyings is three.
 struct Records<const V: usize> {
+    /// The triangle records, `tris[..ntris]`: the slots past them hold an earlier draw's
+    /// records, kept so that a record can be written over one without writing the lines a
+    /// draw's tiles do not read (`push_record`).
     tris: Vec<TriRecord<V>>,
+    ntris: usize,
     wide: Vec<Tri<V>>,
     lines: Vec<Line<V>>,
 }
@@ -332,11 +348,11 @@ enum Record<'a, const V: usize> {
 
 impl<const V: usize> Records<V> {
     fn take() -> Records<V> {
-        Records { tris: pool::take(), wide: pool::take(), lines: pool::take() }
+        Records { tris: pool::take(), ntris: 0, wide: pool::take(), lines: pool::take() }
     }
 
     fn give(self) {
-        pool::give(self.tris);
+        pool::give_kept(self.tris);
         pool::give(self.wide);
         pool::give(self.lines);
     }
@@ -345,12 +361,30 @@ impl<const V: usize> Records<V> {
     #[inline(always)]
     fn push_tri(&mut self, t: Tri<V>, entries: &mut Vec<Binned>) {
         if let Some(r) = TriRecord::of(&t) {
-            entries.push((RECORD | self.tris.len() as u32, r.bbox));
-            self.tris.push(r);
+            self.push_record(r, V, entries);
         } else {
             entries.push((RECORD | WIDE | self.wide.len() as u32, t.geom.bbox));
             self.wide.push(t);
         }
+    }
+
+    /// Appends a triangle record and its list entry: over a kept slot, its header and its
+    /// first `planes` varyings' planes only (what the tiles read), or as a new element.
+    #[inline(always)]
+    fn push_record(&mut self, r: TriRecord<V>, planes: usize, entries: &mut Vec<Binned>) {
+        let i = self.ntris;
+        entries.push((RECORD | i as u32, r.bbox()));
+        match self.tris.get_mut(i) {
+            Some(slot) => slot.set_from(&r, planes),
+            None => self.tris.push(r),
+        }
+        self.ntris = i + 1;
+    }
+
+    /// Room for `n` more triangle records.
+    fn reserve_tris(&mut self, n: usize) {
+        let free = self.tris.len() - self.ntris;
+        self.tris.reserve(n.saturating_sub(free));
     }
 
     /// Appends a line's record and its list entry.
@@ -373,11 +407,21 @@ impl<const V: usize> Records<V> {
         }
     }
 
-    /// Asks for every cache line of entry `e`'s record (a hint only).
+    /// Asks for the cache lines of entry `e`'s record that its tile reads (a hint only): a
+    /// triangle record's first `tri_bytes` (`TriRecord::bytes_read`), any other record whole.
     #[inline(always)]
-    fn prefetch(&self, e: u32) {
+    fn prefetch(&self, e: u32, tri_bytes: usize) {
         match self.get(e) {
-            Record::Tri(r) => prefetch_whole(r),
+            Record::Tri(r) => {
+                // (Records are line-aligned; a loop over the record's few lines, each asked
+                // for if the tile reads it: unrolled, no loop of a length known only at run time.)
+                let base = r as *const TriRecord<V> as *const u8;
+                for line in 0..std::mem::size_of::<TriRecord<V>>() / 64 {
+                    if 64 * line < tri_bytes {
+                        prefetch_bytes(base.wrapping_add(64 * line), 1);
+                    }
+                }
+            }
             Record::Wide(t) => prefetch_whole(t),
             Record::Line(l) => prefetch_whole(l),
         }
@@ -466,6 +510,8 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
 struct Assembled<'a, const V: usize> {
     records: &'a mut Records<V>,
     entries: &'a mut Vec<Binned>,
+    /// How many of a record's varyings' planes the tiles read (`TriRecord::planes_read`).
+    planes: usize,
 }
 
 impl<const V: usize> Assembled<'_, V> {
@@ -481,8 +527,7 @@ impl<const V: usize> Assembled<'_, V> {
     /// Appends a finished triangle record (the lanes' setup) and its list entry.
     #[inline(always)]
     fn push_record(&mut self, r: TriRecord<V>) {
-        self.entries.push((RECORD | self.records.tris.len() as u32, r.bbox));
-        self.records.tris.push(r);
+        self.records.push_record(r, self.planes, self.entries);
     }
 }
 
@@ -651,6 +696,11 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         return Err(DrawError::InvalidViewport(format!("{vp:?}")));
     }
     let parallel = exec == Exec::Parallel && rayon::current_num_threads() > 1;
+    // The varyings the fragment shader reads, asked once: only their planes are set up in
+    // the lanes, a record's later lines, holding only planes of others, are neither written
+    // over a kept slot nor asked for by the tiles, and the others read as 0.
+    let read = fs.varyings_read() & if V >= 64 { u64::MAX } else { (1u64 << V) - 1 };
+    let masks = VaryingMasks { flat: VS::FLAT, unread: !read };
 
     // 1. Vertex shading. When there are no more indices than vertices (each vertex used about
     // once, as in a triangle soup, or a draw of part of a buffer), each index's vertex is
@@ -709,6 +759,8 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         && state.polygon_mode == state::PolygonMode::Fill
         && state.polygon_offset.is_none();
     let isa = isa::Isa::current();
+    let record_bytes = TriRecord::<V>::bytes_read(read);
+    debug_assert!(record_bytes <= std::mem::size_of::<TriRecord<V>>());
     let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
         let mut records = Records::take();
         let mut entries = pool::take();
@@ -718,16 +770,18 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             // one can make several: room for an eighth more (a chunk of (a)'s 1,024 makes up
             // to 1,026, and growing past a pooled buffer's capacity copied it).
             let n = idx.len() / per;
-            records.tris.reserve(n + n / 8);
+            records.reserve_tris(n + n / 8);
         }
-        let mut out = Assembled { records: &mut records, entries: &mut entries };
+        let mut out =
+            Assembled { records: &mut records, entries: &mut entries, planes: TriRecord::<V>::planes_read(read) };
         let mut bad = 0;
         // Four at a time in lanes where they are the common case (setup_lanes.rs); a four
         // the lanes refuse, and the chunk's last few, go one by one below.
         let mut first = 0;
         if lanes {
             let n = idx.len() / 12 * 12;
-            bad += setup_lanes::assemble_fours(isa, vs, vertices, &idx[..n], c * (chunk / per), state, clamp, &mut out);
+            let first_no = c * (chunk / per);
+            bad += setup_lanes::assemble_fours(isa, vs, vertices, &idx[..n], first_no, state, clamp, read, &mut out);
             first = idx.len() / 12 * 4;
         }
         for (k, p) in idx.chunks_exact(per).enumerate().skip(first) {
@@ -794,7 +848,6 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
 
     // 5. Scan conversion, one tile per task, primitives in submission order.
     let (w, h) = (fb.width, fb.height);
-    let flat = VS::FLAT;
     let corners = |n: u32| {
         let i = &indices[3 * n as usize..3 * n as usize + 3];
         [i[0] as usize, i[1] as usize, i[2] as usize]
@@ -806,14 +859,14 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 Record::Tri(rec) => {
                     // A small triangle in the common state goes from its record to its quads;
                     // any other is expanded to its setup first (the same pixels either way).
-                    if scan::raster_small_record(isa, tile, r, rec, state, fs, flat) {
+                    if scan::raster_small_record(isa, tile, r, rec, state, fs, masks) {
                         return;
                     }
                     let geom = rec.geom();
-                    scan::raster_triangle_with(isa, tile, r, &geom, &rec.var_w, state, fs, flat);
+                    scan::raster_triangle_with(isa, tile, r, &geom, &rec.var_w, state, fs, masks);
                 }
-                Record::Wide(tri) => scan::raster_triangle(isa, tile, r, tri, state, fs, flat),
-                Record::Line(l) => line::raster_line(tile, r, l, state, fs, flat),
+                Record::Wide(tri) => scan::raster_triangle(isa, tile, r, tri, state, fs, masks),
+                Record::Line(l) => line::raster_line(tile, r, l, state, fs, masks.flat),
             }
             return;
         }
@@ -827,8 +880,9 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         // (Borrowed, not moved out of the Option: a move copies the record.)
         let set_up = setup_geometry([a, bv, c], st.cull, st.front_face, st.polygon_offset, clamp);
         if let Some((tri, src)) = &set_up {
-            let mut planes = scan::LazyPlanes { src: *src, flat_mask: flat, flat: &outs[v[2]].varyings, planes: None };
-            scan::raster_triangle_with(isa, tile, r, tri, &mut planes, state, fs, flat);
+            let mut planes =
+                scan::LazyPlanes { src: *src, flat_mask: masks.flat, flat: &outs[v[2]].varyings, planes: None };
+            scan::raster_triangle_with(isa, tile, r, tri, &mut planes, state, fs, masks);
         }
     };
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
@@ -853,7 +907,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 for (k, &e) in list.iter().enumerate() {
                     if let Some(&next) = list.get(k + 4) {
                         if next & RECORD != 0 {
-                            b.records.prefetch(next);
+                            b.records.prefetch(next, record_bytes);
                         } else {
                             for v in corners(next) {
                                 prefetch(&pre[v]);
@@ -873,7 +927,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             let mut ahead = entries().skip(4);
             for (b, e) in entries() {
                 if let Some((nb, next)) = ahead.next() {
-                    nb.records.prefetch(next);
+                    nb.records.prefetch(next, record_bytes);
                 }
                 ahead_color.step::<4>();
                 ahead_depth.step::<1>();

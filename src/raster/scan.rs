@@ -11,7 +11,7 @@ use super::fragment::write_color;
 use super::isa::Isa;
 use super::lanes::{F4, M4};
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
-use super::shader::{FragmentShader, Interpolant, Quad};
+use super::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use super::state::RasterState;
 use super::target::{TILE, TileMut};
 
@@ -168,9 +168,9 @@ pub(crate) fn raster_triangle<const V: usize, FS: FragmentShader<V>>(
     tri: &Tri<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
 ) {
-    raster_triangle_with(isa, tile, r, &tri.geom, &tri.var_w, state, fs, flat_mask)
+    raster_triangle_with(isa, tile, r, &tri.geom, &tri.var_w, state, fs, masks)
 }
 
 /// `raster_triangle` with the varying planes from `planes` (`tri.var_w` is not read), in the
@@ -184,16 +184,16 @@ pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
     planes: impl VaryingPlanes<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
 ) {
     #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
-        unsafe { raster_triangle_avx2(tile, r, tri, planes, state, fs, flat_mask) };
+        unsafe { raster_triangle_avx2(tile, r, tri, planes, state, fs, masks) };
         return;
     }
     let _ = isa;
-    raster_triangle_baseline(tile, r, tri, planes, state, fs, flat_mask)
+    raster_triangle_baseline(tile, r, tri, planes, state, fs, masks)
 }
 
 /// The compilations of `raster_triangle_body` that `raster_triangle_with` chooses from: one
@@ -208,9 +208,9 @@ macro_rules! raster_triangle_for {
             planes: impl VaryingPlanes<V>,
             state: &RasterState,
             fs: &FS,
-            flat_mask: u64,
+            masks: VaryingMasks,
         ) {
-            raster_triangle_body::<V, FS, $avx2>(tile, r, tri, planes, state, fs, flat_mask)
+            raster_triangle_body::<V, FS, $avx2>(tile, r, tri, planes, state, fs, masks)
         }
     };
 }
@@ -246,15 +246,15 @@ pub(crate) fn raster_small_record<const V: usize, FS: FragmentShader<V>>(
     rec: &TriRecord<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
 ) -> bool {
     #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
-        return unsafe { small_record_avx2(tile, r, rec, state, fs, flat_mask) };
+        return unsafe { small_record_avx2(tile, r, rec, state, fs, masks) };
     }
     let _ = isa;
-    small_record_baseline(tile, r, rec, state, fs, flat_mask)
+    small_record_baseline(tile, r, rec, state, fs, masks)
 }
 
 macro_rules! small_record_for {
@@ -266,9 +266,9 @@ macro_rules! small_record_for {
             rec: &TriRecord<V>,
             state: &RasterState,
             fs: &FS,
-            flat_mask: u64,
+            masks: VaryingMasks,
         ) -> bool {
-            small_record_body::<V, FS, $avx2>(tile, r, rec, state, fs, flat_mask)
+            small_record_body::<V, FS, $avx2>(tile, r, rec, state, fs, masks)
         }
     };
 }
@@ -293,10 +293,10 @@ fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     rec: &TriRecord<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
 ) -> bool {
     // The box in this tile, and its block, as `raster_triangle_body` finds them.
-    let bb = rec.bbox;
+    let bb = rec.bbox();
     let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
     let (xb, yb) = (x0 & !1, y0 & !1);
     if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS || !block_quads_apply::<V, FS>(tile, state) {
@@ -305,8 +305,8 @@ fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     let Some(block) = rec.block_mask::<AVX2>(xb, yb, [x0, y0, x1, y1]) else { return false };
     let v = rec.xy[0];
     let tri =
-        QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front };
-    block_quads_for(tile, r, tri, &mut &rec.var_w, fs, flat_mask, &Block::of(xb, yb, block), state);
+        QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front() };
+    block_quads_for(tile, r, tri, &mut &rec.var_w, fs, masks, &Block::of(xb, yb, block), state);
     true
 }
 
@@ -318,7 +318,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
     mut planes: impl VaryingPlanes<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
 ) {
     let b = tri.bbox;
     let Some((x0, y0, x1, y1)) = r.clip([b[0] as i64, b[1] as i64, b[2] as i64, b[3] as i64]) else { return };
@@ -386,7 +386,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {
-            block_quads_for(tile, r, QuadSetup::of(tri), &mut planes, fs, flat_mask, &blk, state);
+            block_quads_for(tile, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
             return;
         }
         let Block { lower, upper, mut quads, .. } = blk;
@@ -395,7 +395,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
             quads &= quads - 1;
             let covered = ((lower >> b) & 3) as u32 | (((upper >> b) & 3) as u32) << 2;
             let (xq, yq) = (xb + (b & 15) as i64, yb + 2 * (b >> 4) as i64);
-            shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, xq, yq, covered);
+            shade_quad(tile, r, tri, &mut planes, state, fs, masks, xq, yq, covered);
         }
         return;
     }
@@ -421,7 +421,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
             while c < hi {
                 // The quad's columns are bits c and c + 1 of its rows' masks.
                 let covered = ((rows_bits[0] >> c) & 3) as u32 | (((rows_bits[1] >> c) & 3) as u32) << 2;
-                shade_quad(tile, r, tri, &mut planes, state, fs, flat_mask, r.x0 + c, yq, covered);
+                shade_quad(tile, r, tri, &mut planes, state, fs, masks, r.x0 + c, yq, covered);
                 c += 2;
             }
         }
@@ -566,14 +566,14 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>>(
     tri: QuadSetup<'_>,
     planes: &mut impl VaryingPlanes<V>,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
     blk: &Block,
     state: &RasterState,
 ) {
     let write = state.depth_write;
     macro_rules! quads {
         ($test:expr) => {
-            block_quads(tile, r, tri, planes, fs, flat_mask, blk, write, $test)
+            block_quads(tile, r, tri, planes, fs, masks, blk, write, $test)
         };
     }
     use super::state::CompareFunc as F;
@@ -639,7 +639,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     tri: QuadSetup<'_>,
     planes: &mut impl VaryingPlanes<V>,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
     blk: &Block,
     write: bool,
     test: impl Fn(F4, F4) -> u32,
@@ -681,7 +681,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         }
         let inv_w = tri.inv_w.at4(rx, ry);
         let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
-        let ip = Interpolant { planes: planes.get(), rx: *rx, ry: *ry, w, flat: flat_mask };
+        let ip = Interpolant::new(planes.get(), *rx, *ry, w, masks);
         let quad = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, ip);
         let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
         let colors = fs.shade_quad(&quad, lanes_alive);
@@ -723,7 +723,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     planes: &mut impl VaryingPlanes<V>,
     state: &RasterState,
     fs: &FS,
-    flat_mask: u64,
+    masks: VaryingMasks,
     xq: i64,
     yq: i64,
     covered: u32,
@@ -787,13 +787,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     // at every lane (helpers too: they feed the derivatives).
     let inv_w = tri.inv_w.at4(&rx, &ry);
     let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
-    let q = Quad::interpolated(
-        (xq, yq),
-        &z,
-        &inv_w,
-        tri.front,
-        Interpolant { planes: planes.get(), rx, ry, w, flat: flat_mask },
-    );
+    let q = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, Interpolant::new(planes.get(), rx, ry, w, masks));
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.
     let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];

@@ -8,6 +8,7 @@
 
 use super::clip::ClipVert;
 use super::state::{CullFace, FrontFace, PolygonOffset, Viewport};
+use super::target::MAX_SIZE;
 
 /// Sub-pixel precision: window x, y are snapped to 1/256 pixel (as D3D10+, llvmpipe and the CTS
 /// reference rasterizer do).
@@ -331,25 +332,89 @@ pub(crate) fn origin_of(v: [i64; 2]) -> [f64; 2] {
 /// unshared triangles writes out and its tiles read back (for a triangle of (a), four lines
 /// of records to a dozen pixels). A triangle whose coordinates do not fit i32 (a viewport
 /// millions of pixels wide) keeps its `Tri`.
+///
+/// The layout is fixed (`repr(C)`) and packed so that the varyings' planes come last, in
+/// order, from byte 80: a draw whose fragment shader reads only its first varyings has its
+/// tiles read only the record's first lines (two for (a)'s two of four; `RecordLines`).
 #[derive(Clone, Copy, Debug)]
-#[repr(align(64))]
+#[repr(C, align(64))]
 pub struct TriRecord<const V: usize> {
     pub xy: [[i32; 2]; 3],
-    pub bbox: [i32; 4],
-    pub front: bool,
+    /// The pixel box [x0, x1) × [y0, y1) as x0, y0, x1, y1, each in 0..=`MAX_SIZE` (the box is
+    /// clipped to the target), with the facing in bit 15 of x0.
+    boxf: [u16; 4],
     pub z: Plane,
     pub inv_w: Plane,
     pub var_w: [Plane; V],
 }
 
-// Three lines with four varyings (a `Tri` is four).
+// Three lines with four varyings (a `Tri` is four), two with two; the planes from byte 80.
 const _: () = assert!(std::mem::size_of::<TriRecord<4>>() == 192);
+const _: () = assert!(std::mem::size_of::<TriRecord<2>>() == 128);
+const _: () = assert!(std::mem::offset_of!(TriRecord<4>, var_w) == TriRecord::<4>::PLANES_AT);
+const _: () = assert!(MAX_SIZE < 1 << 15);
 
 impl<const V: usize> TriRecord<V> {
-    /// The record of `t`, None when a coordinate does not fit i32.
+    /// Where the varyings' planes begin.
+    pub const PLANES_AT: usize = 80;
+
+    /// How many planes, from the first, hold those of the varyings `read` (bit k: varying k):
+    /// up to the last one's.
+    pub fn planes_read(read: u64) -> usize {
+        (64 - read.leading_zeros() as usize).min(V)
+    }
+
+    /// The bytes from a record's start that hold everything a tile reads when the fragment
+    /// shader reads the varyings `read`.
+    pub fn bytes_read(read: u64) -> usize {
+        Self::PLANES_AT + Self::planes_read(read) * std::mem::size_of::<Plane>()
+    }
+
+    /// This record made `r` in what a tile reads of it: the header and the first `planes`
+    /// planes (the rest are left as they are: a kept slot's later lines are not written).
+    #[inline(always)]
+    pub fn set_from(&mut self, r: &TriRecord<V>, planes: usize) {
+        self.xy = r.xy;
+        self.boxf = r.boxf;
+        self.z = r.z;
+        self.inv_w = r.inv_w;
+        // (Each plane tested, not a slice of a length known at run time: no call to memcpy.)
+        for k in 0..V {
+            if k < planes {
+                self.var_w[k] = r.var_w[k];
+            }
+        }
+    }
+
+    /// A record of a box clipped to a target (`coverage`'s: each value in 0..=`MAX_SIZE`).
+    #[inline(always)]
+    pub fn new(xy: [[i32; 2]; 3], bbox: [i32; 4], front: bool, z: Plane, inv_w: Plane, var_w: [Plane; V]) -> Self {
+        debug_assert!(bbox.iter().all(|&b| (0..=MAX_SIZE as i32).contains(&b)), "box {bbox:?} outside a target");
+        let boxf = [bbox[0] as u16 | (front as u16) << 15, bbox[1] as u16, bbox[2] as u16, bbox[3] as u16];
+        TriRecord { xy, boxf, z, inv_w, var_w }
+    }
+
+    /// The pixel box [x0, x1) × [y0, y1) as x0, y0, x1, y1.
+    #[inline(always)]
+    pub fn bbox(&self) -> [i32; 4] {
+        let b = self.boxf;
+        [(b[0] & 0x7fff) as i32, b[1] as i32, b[2] as i32, b[3] as i32]
+    }
+
+    /// Whether the triangle is front-facing.
+    #[inline(always)]
+    pub fn front(&self) -> bool {
+        self.boxf[0] >> 15 != 0
+    }
+
+    /// The record of `t`, None when a coordinate does not fit i32 or the box is not inside
+    /// 0..=`MAX_SIZE` (a box clipped to a target always is).
     #[inline(always)]
     pub fn of(t: &Tri<V>) -> Option<TriRecord<V>> {
         let g = &t.geom;
+        if !g.bbox.iter().all(|&b| (0..=MAX_SIZE as i32).contains(&b)) {
+            return None;
+        }
         // Vertex 0 from the origin (exactly its coordinates over SUB), then each next one
         // along its edge: vertex i + 1 = vertex i + (b_i, −a_i).
         let s = SUB as f64;
@@ -357,14 +422,7 @@ impl<const V: usize> TriRecord<V> {
         let v1 = [v0[0] + g.eb[0], v0[1] - g.ea[0]];
         let v2 = [v1[0] + g.eb[1], v1[1] - g.ea[1]];
         let small = |v: [i64; 2]| Some([i32::try_from(v[0]).ok()?, i32::try_from(v[1]).ok()?]);
-        Some(TriRecord {
-            xy: [small(v0)?, small(v1)?, small(v2)?],
-            bbox: g.bbox,
-            front: g.front,
-            z: g.z,
-            inv_w: g.inv_w,
-            var_w: t.var_w,
-        })
+        Some(TriRecord::new([small(v0)?, small(v1)?, small(v2)?], g.bbox, g.front, g.z, g.inv_w, t.var_w))
     }
 
     /// The setup's `TriGeom` (the same integers and planes).
@@ -376,11 +434,11 @@ impl<const V: usize> TriRecord<V> {
             ea,
             eb,
             ec,
-            bbox: self.bbox,
+            bbox: self.bbox(),
             origin: origin_of(v[0]),
             z: self.z,
             inv_w: self.inv_w,
-            front: self.front,
+            front: self.front(),
         }
     }
 }
@@ -1288,7 +1346,7 @@ mod tests {
         let (mut taken, mut refused, mut covered) = (0, 0, 0);
         for case in 0..60_000 {
             // (The last, far-reaching and clamped to a few pixels: the i32 lanes would wrap.)
-            let size = [3, 5, 8, 12, 16, 20, 1 << 14][case % 7] * SUB;
+            let size = [3, 5, 8, 12, 16, 20, 1 << 13][case % 7] * SUB;
             let centres = case % 2 == 0;
             let (ox, oy) = (rnd(4000) * SUB, rnd(3000) * SUB);
             let vert = |x: i64, y: i64| WinVert::<1> { x, y, z: 0.5, inv_w: 1.0, var_w: [0.25] };
@@ -1304,7 +1362,7 @@ mod tests {
                 );
                 [cx - rnd(3), cy - rnd(3), cx + 1 + rnd(6), cy + 1 + rnd(6)]
             } else {
-                [0, 0, 1 << 20, 1 << 20]
+                [0, 0, MAX_SIZE as i64, MAX_SIZE as i64]
             };
             let cull = [CullFace::None, CullFace::Back][case % 2];
             let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], cull, FrontFace::Ccw, None, clamp) else { continue };
@@ -1365,7 +1423,7 @@ mod tests {
 
     /// A record gives back its triangle's setup, integer for integer and bit for bit, over
     /// both windings, every first vertex, negative coordinates and the i32 limits; a
-    /// coordinate past them keeps the `Tri` (no record).
+    /// coordinate past them, or a box past the largest target, keeps the `Tri` (no record).
     #[test]
     fn records_give_back_the_setup() {
         let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
@@ -1378,29 +1436,38 @@ mod tests {
         for case in 0..20_000 {
             let vert = |x: i64, y: i64, z: f64| WinVert::<2> { x, y, z, inv_w: 1.0 / (1.0 + z), var_w: [z, -z] };
             let far = [1i64 << 8, 1 << 20, 1 << 31, 1 << 33][case % 4];
-            let base = if case % 4 == 2 { i32::MAX as i64 - far / 2 } else { 0 };
+            // Half the cases clipped to the largest target (around its centre where the
+            // triangle is small), half not clipped at all (their boxes reach past it).
+            let in_target = case % 8 < 4;
+            let centre = if in_target && case % 4 < 2 { (MAX_SIZE as i64 / 2) * SUB } else { 0 };
+            let base = if case % 4 == 2 { i32::MAX as i64 - far / 2 } else { centre };
             let mut c = || base + rnd(2 * far) - far;
             let v = [vert(c(), c(), 0.25), vert(c(), c(), 0.5), vert(c(), c(), 0.75)];
-            let clamp = [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4];
+            let clamp = if in_target {
+                [0, 0, MAX_SIZE as i64, MAX_SIZE as i64]
+            } else {
+                [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4]
+            };
             let Some(t) = setup_triangle([&v[0], &v[1], &v[2]], CullFace::None, FrontFace::Ccw, None, clamp) else {
                 continue;
             };
-            let fits = v.iter().all(|p| i32::try_from(p.x).is_ok() && i32::try_from(p.y).is_ok());
+            let fits = v.iter().all(|p| i32::try_from(p.x).is_ok() && i32::try_from(p.y).is_ok())
+                && t.geom.bbox.iter().all(|&b| (0..=MAX_SIZE as i32).contains(&b));
             match TriRecord::of(&t) {
                 Some(r) => {
-                    assert!(fits, "case {case}: a record of coordinates past i32");
+                    assert!(fits, "case {case}: a record of coordinates past i32 or of a box past a target");
                     assert_eq!(geom_bits(&r.geom()), geom_bits(&t.geom), "case {case}");
                     let planes = |p: &[Plane; 2]| p.map(|p| [p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()]);
                     assert_eq!(planes(&r.var_w), planes(&t.var_w), "case {case}");
                     kept += 1;
                 }
                 None => {
-                    assert!(!fits, "case {case}: no record of coordinates inside i32");
+                    assert!(!fits, "case {case}: no record of coordinates inside i32 and a box inside a target");
                     wide += 1;
                 }
             }
         }
-        assert!(kept > 8_000 && wide > 4_000, "{kept} records, {wide} kept as Tri");
+        assert!(kept > 4_000 && wide > 5_000, "{kept} records, {wide} kept as Tri");
     }
 
     /// The walk's arithmetic on its own: q after j steps is ⌊(m + j·dm)/d⌋ exactly, including

@@ -56,6 +56,7 @@ pub(crate) fn setup4<const V: usize>(
     front_face: FrontFace,
     clamp: [i64; 4],
     flat_mask: u64,
+    read: u64,
     mut push: impl FnMut(TriRecord<V>),
 ) -> bool {
     // Window positions, vertex j of triangle l at [j][l] (`to_window`'s values), in
@@ -157,6 +158,10 @@ pub(crate) fn setup4<const V: usize>(
         let (x1, y1, x2, y2, inv_d) = (x1[l], y1[l], x2[l], y2[l], inv_d[l]);
         let mut var_w = [Plane::default(); V];
         for k in 0..V {
+            // (A varying the fragment shader does not read has no plane.)
+            if read & (1 << k) == 0 {
+                continue;
+            }
             let (f0, f1, f2) = (v0[k] as f64 * w0, v1[k] as f64 * w1, v2[k] as f64 * w2);
             let (d1, d2) = (f1 - f0, f2 - f0);
             var_w[k] = Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d };
@@ -164,20 +169,13 @@ pub(crate) fn setup4<const V: usize>(
         // A flat varying: the provoking (last) vertex's value (`Tri::set_flat`).
         if flat_mask != 0 {
             for k in 0..V {
-                if flat_mask & (1 << k) != 0 {
+                if flat_mask & read & (1 << k) != 0 {
                     var_w[k] = Plane { c: o[l][2].varyings[k] as f64, dx: 0.0, dy: 0.0 };
                 }
             }
         }
         let xy = |k: usize| [cx[k][l] as i32, cy[k][l] as i32];
-        push(TriRecord {
-            xy: [xy(0), xy(1), xy(2)],
-            bbox: c.bbox,
-            front: c.front,
-            z: at(&zp, l),
-            inv_w: at(&wp, l),
-            var_w,
-        });
+        push(TriRecord::new([xy(0), xy(1), xy(2)], c.bbox, c.front, at(&zp, l), at(&wp, l), var_w));
     }
     true
 }
@@ -196,15 +194,16 @@ pub(super) fn assemble_fours<const V: usize, VS: VertexShader<V>>(
     first_no: usize,
     state: &RasterState,
     clamp: [i64; 4],
+    read: u64,
     out: &mut Assembled<V>,
 ) -> usize {
     #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
-        return unsafe { assemble_fours_avx2(vs, vertices, idx, first_no, state, clamp, out) };
+        return unsafe { assemble_fours_avx2(vs, vertices, idx, first_no, state, clamp, read, out) };
     }
     let _ = isa;
-    assemble_fours_baseline(vs, vertices, idx, first_no, state, clamp, out)
+    assemble_fours_baseline(vs, vertices, idx, first_no, state, clamp, read, out)
 }
 
 macro_rules! assemble_fours_for {
@@ -217,9 +216,10 @@ macro_rules! assemble_fours_for {
             first_no: usize,
             state: &RasterState,
             clamp: [i64; 4],
+            read: u64,
             out: &mut Assembled<V>,
         ) -> usize {
-            assemble_fours_body(vs, vertices, idx, first_no, state, clamp, out)
+            assemble_fours_body(vs, vertices, idx, first_no, state, clamp, read, out)
         }
     };
 }
@@ -243,6 +243,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
     first_no: usize,
     state: &RasterState,
     clamp: [i64; 4],
+    read: u64,
     out: &mut Assembled<V>,
 ) -> usize {
     let mut bad = 0;
@@ -258,7 +259,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
             }
         }
         let st = state;
-        if setup4(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, |r| out.push_record(r)) {
+        if setup4(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, |r| out.push_record(r)) {
             continue;
         }
         for (t, o) in o.iter().enumerate() {
@@ -301,8 +302,8 @@ mod tests {
 
     fn bits<const V: usize>(r: &TriRecord<V>) -> Vec<u64> {
         let mut v: Vec<u64> = r.xy.iter().flatten().map(|&c| c as u64).collect();
-        v.extend(r.bbox.iter().map(|&c| c as u64));
-        v.push(r.front as u64);
+        v.extend(r.bbox().iter().map(|&c| c as u64));
+        v.push(r.front() as u64);
         for p in std::iter::once(&r.z).chain(std::iter::once(&r.inv_w)).chain(r.var_w.iter()) {
             v.extend([p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()]);
         }
@@ -371,7 +372,7 @@ mod tests {
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
             let mut got = Vec::new();
-            let ok = setup4(&o, &vp, cull, ff, clamp, flat, |r| got.push(r));
+            let ok = setup4(&o, &vp, cull, ff, clamp, flat, u64::MAX, |r| got.push(r));
             if !ok {
                 assert!(got.is_empty(), "case {case}: refused after pushing");
                 refused += 1;

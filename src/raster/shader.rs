@@ -110,8 +110,28 @@ pub(crate) struct Interpolant<'a, const V: usize> {
     pub rx: [f64; 4],
     pub ry: [f64; 4],
     pub w: [f64; 4],
-    /// Bit k: varying k is flat, its value the plane's c.
+    /// Bit k: the shader does not read varying k (`FragmentShader::varyings_read`): its plane
+    /// may not have been set up, and it reads as 0.
+    unread: u64,
+    /// The varyings not interpolated from their planes: the unread ones, and the flat ones
+    /// (their value the plane's c).
+    fixed: u64,
+}
+
+impl<'a, const V: usize> Interpolant<'a, V> {
+    #[inline(always)]
+    pub fn new(planes: &'a [Plane; V], rx: [f64; 4], ry: [f64; 4], w: [f64; 4], m: VaryingMasks) -> Self {
+        Interpolant { planes, rx, ry, w, unread: m.unread, fixed: m.flat | m.unread }
+    }
+}
+
+/// What a draw's varyings are, found once a draw: bit k of `flat`, varying k is flat (the
+/// vertex shader's `FLAT`); of `unread`, the fragment shader does not read it (not in its
+/// `varyings_read`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct VaryingMasks {
     pub flat: u64,
+    pub unread: u64,
 }
 
 impl<'a, const V: usize> Quad<'a, V> {
@@ -152,8 +172,11 @@ impl<'a, const V: usize> Quad<'a, V> {
         match &self.varyings {
             Varyings::Values(v) => v[k],
             Varyings::Planes(p) => {
-                if p.flat & (1 << k) != 0 {
-                    return [p.planes[k].c as f32; 4];
+                if p.fixed & (1 << k) != 0 {
+                    // The plane's c, unless unread: then 0 whatever its plane holds (a record
+                    // may keep an earlier draw's plane there). A select, not a second branch.
+                    let c = p.planes[k].c as f32;
+                    return [if p.unread & (1 << k) != 0 { 0.0 } else { c }; 4];
                 }
                 let v = p.planes[k].at4(&p.rx, &p.ry);
                 let w = p.w;
@@ -193,6 +216,18 @@ pub trait FragmentShader<const V: usize>: Sync {
     /// Whether `shade` may return `None` (GLSL `discard`). A shader that never discards gets
     /// early depth and stencil tests; the results are identical either way (docs/raster.md).
     const DISCARDS: bool = false;
+
+    /// The varyings this shader may read, bit k for varying k (the default: all) — a GL
+    /// program's active varyings, which its linker finds and we are told. The rasterizer sets
+    /// up only these (a triangle's plane of any other is neither computed nor stored, nor
+    /// read by the tiles), and any other reads as 0.0 in `Quad::varying` and
+    /// `Fragment::varyings`, never as a value left from another triangle or draw. The answer
+    /// must not change during a draw.
+    #[inline]
+    fn varyings_read(&self) -> u64 {
+        u64::MAX
+    }
+
     /// The fragment's colour, or `None` to discard it.
     fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
 

@@ -156,6 +156,18 @@ pub fn fig9(
 }
 
 impl FragmentShader<VARYINGS> for HybridFs<'_> {
+    /// What Fig. 9 reads for this object: uv with a decal texture, the shadow coordinate when
+    /// shadow-mapped, vEye and vNormal when its specular term can be on (the condition `fig9`
+    /// tests besides the shadow), vertexColor always. The planes of the others are not set up
+    /// (a scene leaves out what it does not need; the same pixels: `fig9` never uses them).
+    #[inline]
+    fn varyings_read(&self) -> u64 {
+        let uv = if self.texture.is_some() { 0b11 } else { 0 };
+        let shadow = if self.shadow_map.is_some() { 0b1111 << 2 } else { 0 };
+        let specular = if self.calc_specular && self.material_specular[0] > 0.1 { 0b11_1111 << 6 } else { 0 };
+        uv | shadow | specular | 0b111 << 12
+    }
+
     fn shade(&self, f: &Fragment<VARYINGS>) -> Option<[f32; 4]> {
         let v = &f.varyings;
         // surfaceColor = texEnabled ? texture2D(decalMap, uv) : vec4(1.0);
