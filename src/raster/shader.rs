@@ -218,11 +218,12 @@ pub trait FragmentShader<const V: usize>: Sync {
     const DISCARDS: bool = false;
 
     /// The varyings this shader may read, bit k for varying k (the default: all) — a GL
-    /// program's active varyings, which its linker finds and we are told. The rasterizer sets
-    /// up only these (a triangle's plane of any other is neither computed nor stored, nor
-    /// read by the tiles), and any other reads as 0.0 in `Quad::varying` and
-    /// `Fragment::varyings`, never as a value left from another triangle or draw. The answer
-    /// must not change during a draw.
+    /// program's active varyings, which its linker finds and we are told. The rasterizer may
+    /// leave the others out (the lane setup of a triangle soup computes no plane for them, and
+    /// a record's lines holding only such planes are neither written nor read); on a triangle
+    /// any other reads as 0.0 in `Quad::varying` and `Fragment::varyings` (a line's are
+    /// interpolated from its vertices as ever), never as a value left by another triangle or
+    /// draw. The answer must not change during a draw.
     #[inline]
     fn varyings_read(&self) -> u64 {
         u64::MAX
