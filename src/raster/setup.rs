@@ -335,7 +335,7 @@ pub(crate) fn origin_of(v: [i64; 2]) -> [f64; 2] {
 ///
 /// The layout is fixed (`repr(C)`) and packed so that the varyings' planes come last, in
 /// order, from byte 80: a draw whose fragment shader reads only its first varyings has its
-/// tiles read only the record's first lines (two for (a)'s two of four; `RecordLines`).
+/// tiles read only the record's first lines (two for (a)'s two of four; `bytes_read`).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub struct TriRecord<const V: usize> {
