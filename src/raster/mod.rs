@@ -160,6 +160,73 @@ impl NextTile {
     }
 }
 
+/// One tile's walk over the records of every chunk (a draw without prepared vertices), and
+/// what it needs.
+struct RecordsTile<'a, 'b, const V: usize> {
+    tile: &'a mut target::TileMut<'b>,
+    r: &'a TileRect,
+    t: usize,
+    /// Small records may be drawn straight to their quads (`scan::small_records_apply`).
+    small: bool,
+    batches: &'a [Batch<V>],
+    record_bytes: usize,
+    /// The next tile's colour and depth.
+    ahead: [&'a mut NextTile; 2],
+    state: &'a RasterState,
+    masks: VaryingMasks,
+}
+
+/// The tile's entries in submission order (chunk after chunk), the record four entries
+/// ahead prefetched across chunk boundaries (a tile holds only a few triangles of each
+/// 1,024-triangle chunk, so a look-ahead within one chunk's list missed most of them and the
+/// loop waited on each record's first load): a small record drawn straight to its quads
+/// (`scan::small_record_body`, inlined here), any other entry by `other`.
+#[inline(always)]
+fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
+    tl: &mut RecordsTile<'_, '_, V>,
+    fs: &FS,
+    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
+) {
+    let t = tl.t;
+    let entries = || tl.batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
+    let mut ahead = entries().skip(4);
+    for (b, e) in entries() {
+        if let Some((nb, next)) = ahead.next() {
+            nb.records.prefetch(next, tl.record_bytes);
+        }
+        tl.ahead[0].step::<4>();
+        tl.ahead[1].step::<1>();
+        if tl.small
+            && e & RECORD != 0
+            && let Record::Tri(rec) = b.records.get(e)
+            && scan::small_record_body::<V, FS, AVX2>(tl.tile, tl.r, rec, tl.state, fs, tl.masks)
+        {
+            continue;
+        }
+        other(tl.tile, b, e);
+    }
+}
+
+#[inline(never)]
+fn records_tile_baseline<const V: usize, FS: FragmentShader<V>>(
+    tl: &mut RecordsTile<'_, '_, V>,
+    fs: &FS,
+    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
+) {
+    records_tile_body::<V, FS, false>(tl, fs, other)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn records_tile_avx2<const V: usize, FS: FragmentShader<V>>(
+    tl: &mut RecordsTile<'_, '_, V>,
+    fs: &FS,
+    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
+) {
+    records_tile_body::<V, FS, true>(tl, fs, other)
+}
+
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
 /// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
@@ -853,13 +920,14 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         [i[0] as usize, i[1] as usize, i[2] as usize]
     };
     // One list entry drawn into its tile: a record, or a triangle set up here.
-    let draw_entry = |tile: &mut target::TileMut, r: &TileRect, b: &Batch<V>, e: u32| {
+    // (`small`: the tile's records may be drawn by `raster_small_record`, found once a tile.)
+    let draw_entry = |tile: &mut target::TileMut, r: &TileRect, small: bool, b: &Batch<V>, e: u32| {
         if e & RECORD != 0 {
             match b.records.get(e) {
                 Record::Tri(rec) => {
                     // A small triangle in the common state goes from its record to its quads;
                     // any other is expanded to its setup first (the same pixels either way).
-                    if scan::raster_small_record(isa, tile, r, rec, state, fs, masks) {
+                    if small && scan::raster_small_record(isa, tile, r, rec, state, fs, masks) {
                         return;
                     }
                     let geom = rec.geom();
@@ -888,6 +956,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
+        let small = scan::small_records_apply::<V, FS>(&tile, state);
         // The next tile's colour and depth (usually this thread's next: rayon hands each thread
         // a run of consecutive tiles), asked for into L2 a few lines an entry while this tile
         // is drawn.
@@ -916,23 +985,34 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                     }
                     ahead_color.step::<4>();
                     ahead_depth.step::<1>();
-                    draw_entry(&mut tile, &r, b, e);
+                    draw_entry(&mut tile, &r, small, b, e);
                 }
             }
         } else {
             // Records only: looked for across chunk boundaries (a tile holds only a few
             // triangles of each 1,024-triangle chunk, so a look-ahead within one chunk's list
             // missed most of them and the loop waited on each record's first load).
-            let entries = || batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
-            let mut ahead = entries().skip(4);
-            for (b, e) in entries() {
-                if let Some((nb, next)) = ahead.next() {
-                    nb.records.prefetch(next, record_bytes);
-                }
-                ahead_color.step::<4>();
-                ahead_depth.step::<1>();
-                draw_entry(&mut tile, &r, b, e);
+            // The loop is compiled per instruction set (`records_tile_avx2`), so that a small
+            // record's drawing is inlined into it rather than called for every entry.
+            let other = |tile: &mut target::TileMut, b: &Batch<V>, e: u32| draw_entry(tile, &r, false, b, e);
+            let mut tl = RecordsTile {
+                tile: &mut tile,
+                r: &r,
+                t,
+                small,
+                batches: &batches,
+                record_bytes,
+                ahead: [&mut ahead_color, &mut ahead_depth],
+                state,
+                masks,
+            };
+            #[cfg(target_arch = "x86_64")]
+            if isa.is_avx2() {
+                // SAFETY: an `Isa` says AVX2 only where the CPU has it.
+                unsafe { records_tile_avx2(&mut tl, fs, &other) };
+                return;
             }
+            records_tile_baseline(&mut tl, fs, &other);
         }
     };
     // Tiles some primitive reaches may change (the next clear must refill them) and are

@@ -236,8 +236,9 @@ raster_triangle_for!(
 /// vertices (`TriRecord::block_mask`), its quads by `block_quads`, as `raster_triangle_with`
 /// draws them after expanding the record (`TriRecord::geom`), without the edge functions in
 /// i64, their bounds and the state's other cases. False, having drawn nothing, when it is
-/// not such a record: the caller then takes `raster_triangle_with`. Compiled per instruction
-/// set, as `raster_triangle_with`.
+/// not such a record: the caller then takes `raster_triangle_with`. The caller has found
+/// that the configuration is `block_quads`'s (`small_records_apply`, once a tile). Compiled
+/// per instruction set, as `raster_triangle_with`.
 #[inline(always)]
 pub(crate) fn raster_small_record<const V: usize, FS: FragmentShader<V>>(
     isa: Isa,
@@ -287,7 +288,7 @@ small_record_for!(
 );
 
 #[inline(always)]
-fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
+pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     tile: &mut TileMut,
     r: &TileRect,
     rec: &TriRecord<V>,
@@ -299,9 +300,10 @@ fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     let bb = rec.bbox();
     let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
     let (xb, yb) = (x0 & !1, y0 & !1);
-    if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS || !block_quads_apply::<V, FS>(tile, state) {
+    if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS {
         return false;
     }
+    debug_assert!(block_quads_apply::<V, FS>(tile, state), "the caller checks the configuration");
     let Some(block) = rec.block_mask::<AVX2>(xb, yb, [x0, y0, x1, y1]) else { return false };
     let v = rec.xy[0];
     let tri =
@@ -543,6 +545,14 @@ impl Block {
         let quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
         Block { xb, yb, lower, upper, quads }
     }
+}
+
+/// Whether `raster_small_record` may draw this tile's records, in this draw's state: its
+/// configuration is `block_quads`'s (found once a tile, not once a record: the state and the
+/// tile's buffers do not change within a draw).
+#[inline(always)]
+pub(crate) fn small_records_apply<const V: usize, FS: FragmentShader<V>>(tile: &TileMut, state: &RasterState) -> bool {
+    block_quads_apply::<V, FS>(tile, state)
 }
 
 /// Whether `block_quads` draws a block in this configuration: early depth test alone (no

@@ -148,23 +148,23 @@ pub(crate) fn setup4<const V: usize>(
     let w = [pick(&iw, 0), pick(&iw, 1), pick(&iw, 2)];
     let wp = plane(w[0], w[1], w[2]);
     let at = |p: &[L; 3], l: usize| Plane { c: p[0][l], dx: p[1][l], dy: p[2][l] };
+    // The varyings' planes, each varying's four triangles in lanes (`PlaneSource::fill`'s
+    // operations per lane: f/w at the canonical vertices, then `plane_of`'s in its order).
+    // A varying the fragment shader does not read has no plane.
+    let mut var = [[[0f64; 4]; 3]; V];
+    for k in 0..V {
+        if read & (1 << k) != 0 {
+            let f = |j: usize| lanes(|l| o[l][order[l][j]].varyings[k] as f64 * w[j][l]);
+            var[k] = plane(f(0), f(1), f(2));
+        }
+    }
     for (l, c) in cov.iter().enumerate() {
         let Some(c) = c else { continue };
-        // The varyings' planes of this lane, a varying a lane (`PlaneSource::fill`'s loop):
-        // f/w at the canonical vertices, then `plane_of`'s operations in its order.
-        let v = |k: usize| &o[l][order[l][k]].varyings;
-        let (v0, v1, v2) = (v(0), v(1), v(2));
-        let (w0, w1, w2) = (w[0][l], w[1][l], w[2][l]);
-        let (x1, y1, x2, y2, inv_d) = (x1[l], y1[l], x2[l], y2[l], inv_d[l]);
         let mut var_w = [Plane::default(); V];
         for k in 0..V {
-            // (A varying the fragment shader does not read has no plane.)
-            if read & (1 << k) == 0 {
-                continue;
+            if read & (1 << k) != 0 {
+                var_w[k] = at(&var[k], l);
             }
-            let (f0, f1, f2) = (v0[k] as f64 * w0, v1[k] as f64 * w1, v2[k] as f64 * w2);
-            let (d1, d2) = (f1 - f0, f2 - f0);
-            var_w[k] = Plane { c: f0, dx: (d1 * y2 - d2 * y1) * inv_d, dy: (d2 * x1 - d1 * x2) * inv_d };
         }
         // A flat varying: the provoking (last) vertex's value (`Tri::set_flat`).
         if flat_mask != 0 {
