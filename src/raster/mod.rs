@@ -989,11 +989,9 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 }
             }
         } else {
-            // Records only: looked for across chunk boundaries (a tile holds only a few
-            // triangles of each 1,024-triangle chunk, so a look-ahead within one chunk's list
-            // missed most of them and the loop waited on each record's first load).
-            // The loop is compiled per instruction set (`records_tile_avx2`), so that a small
-            // record's drawing is inlined into it rather than called for every entry.
+            // Records only (`records_tile_body`), in a loop compiled per instruction set so
+            // that a small record's drawing is inlined into it rather than called for every
+            // entry.
             let other = |tile: &mut target::TileMut, b: &Batch<V>, e: u32| draw_entry(tile, &r, false, b, e);
             let mut tl = RecordsTile {
                 tile: &mut tile,
