@@ -166,7 +166,7 @@ struct RecordsTile<'a, 'b, const V: usize> {
     tile: &'a mut target::TileMut<'b>,
     r: &'a TileRect,
     t: usize,
-    /// Small records may be drawn straight to their quads (`scan::small_records_apply`).
+    /// Small records may be drawn straight to their quads (`scan::block_quads_apply`).
     small: bool,
     batches: &'a [Batch<V>],
     record_bytes: usize,
@@ -956,7 +956,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let run_tile = |(t, mut tile): (usize, target::TileMut)| {
         let r = TileRect::of(&tile, w, h);
         tile.open();
-        let small = scan::small_records_apply::<V, FS>(&tile, state);
+        let small = scan::block_quads_apply::<V, FS>(&tile, state);
         // The next tile's colour and depth (usually this thread's next: rayon hands each thread
         // a run of consecutive tiles), asked for into L2 a few lines an entry while this tile
         // is drawn.

@@ -237,7 +237,7 @@ raster_triangle_for!(
 /// draws them after expanding the record (`TriRecord::geom`), without the edge functions in
 /// i64, their bounds and the state's other cases. False, having drawn nothing, when it is
 /// not such a record: the caller then takes `raster_triangle_with`. The caller has found
-/// that the configuration is `block_quads`'s (`small_records_apply`, once a tile). Compiled
+/// that the configuration is `block_quads`'s (`block_quads_apply`, once a tile). Compiled
 /// per instruction set, as `raster_triangle_with`.
 #[inline(always)]
 pub(crate) fn raster_small_record<const V: usize, FS: FragmentShader<V>>(
@@ -547,18 +547,12 @@ impl Block {
     }
 }
 
-/// Whether `raster_small_record` may draw this tile's records, in this draw's state: its
-/// configuration is `block_quads`'s (found once a tile, not once a record: the state and the
-/// tile's buffers do not change within a draw).
-#[inline(always)]
-pub(crate) fn small_records_apply<const V: usize, FS: FragmentShader<V>>(tile: &TileMut, state: &RasterState) -> bool {
-    block_quads_apply::<V, FS>(tile, state)
-}
-
 /// Whether `block_quads` draws a block in this configuration: early depth test alone (no
-/// stencil, no discard), a depth and a colour buffer, every colour channel written.
+/// stencil, no discard), a depth and a colour buffer, every colour channel written. (For
+/// `raster_small_record` the tile decides it once: the state and the tile's buffers do not
+/// change within a draw.)
 #[inline(always)]
-fn block_quads_apply<const V: usize, FS: FragmentShader<V>>(tile: &TileMut, state: &RasterState) -> bool {
+pub(crate) fn block_quads_apply<const V: usize, FS: FragmentShader<V>>(tile: &TileMut, state: &RasterState) -> bool {
     let stencil = state.stencil_test && tile.stencil.is_some();
     !FS::DISCARDS
         && state.depth_test
