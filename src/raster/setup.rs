@@ -14,7 +14,7 @@ use super::target::MAX_SIZE;
 /// reference rasterizer do).
 pub const SUBPIXEL_BITS: u32 = 8;
 pub const SUB: i64 = 1 << SUBPIXEL_BITS;
-const HALF: i64 = SUB / 2;
+pub(crate) const HALF: i64 = SUB / 2;
 
 /// Round half to even, for |x| < 2^51 (all snapped coordinates are below 2^49): adding and
 /// removing 1.5·2^52 leaves the integer IEEE round-to-nearest-even chose. Equal to

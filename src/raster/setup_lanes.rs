@@ -21,13 +21,18 @@
 //! whose every step they reproduce (tests: `lanes_are_the_scalar_setup`).
 
 use super::isa::Isa;
-use super::setup::{MAX_WINDOW, Plane, SUB, TriRecord, canonical_order, coverage_xy, snap};
+use super::setup::{HALF, MAX_WINDOW, Plane, SUB, SUBPIXEL_BITS, TriRecord};
 use super::shader::{VertexShader, VsOut};
 use super::state::{CullFace, FrontFace, RasterState, Viewport};
 use super::{Assembled, RECORD, assemble_triangle};
 
-/// Window coordinates the lanes take: snapped, they fit i32 with room to spare.
-const I32_PIXELS: f64 = (1u64 << 22) as f64;
+/// Window coordinates the lanes take: |xw|, |yw| below 2^17 pixels, so that the snapped
+/// coordinates (below 2^25 sub-pixels) and the doubled area (below 2^53) are exact integers
+/// in f64 lanes.
+const LANE_PIXELS: f64 = (1u64 << 17) as f64;
+
+/// `snap`'s rounding constant, 1.5·2^52.
+const SNAP_M: f64 = 6_755_399_441_055_744.0;
 
 /// One value for each of the four triangles.
 type L = [f64; 4];
@@ -35,6 +40,39 @@ type L = [f64; 4];
 #[inline(always)]
 fn lanes(f: impl Fn(usize) -> f64) -> L {
     [f(0), f(1), f(2), f(3)]
+}
+
+#[inline(always)]
+fn lanes_b(f: impl Fn(usize) -> bool) -> [bool; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+/// A lane mask: all ones where `f` holds, else zero.
+type M = [u64; 4];
+
+#[inline(always)]
+fn mask(f: impl Fn(usize) -> bool) -> M {
+    [0, 1, 2, 3].map(|l| 0u64.wrapping_sub(f(l) as u64))
+}
+
+/// a where m is set, else b, bit for bit.
+#[inline(always)]
+fn sel(m: &M, a: &L, b: &L) -> L {
+    lanes(|l| f64::from_bits((a[l].to_bits() & m[l]) | (b[l].to_bits() & !m[l])))
+}
+
+#[inline(always)]
+fn lanes_i(f: impl Fn(usize) -> i32) -> [i32; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+/// A snapped coordinate of the lanes (an integer below 2^25 in magnitude) as i32.
+#[inline(always)]
+fn exact_i32(x: f64) -> i32 {
+    debug_assert!(x.abs() < (1u64 << 25) as f64 + 1.0 && x == x.round(), "{x} is not a lane's snapped coordinate");
+    // SAFETY: the lanes take only |xw| < 2^17 pixels, so x is an integer of magnitude at
+    // most 2^25 (or 0 for a dropped vertex): finite, inside i32.
+    unsafe { x.to_int_unchecked::<i32>() }
 }
 
 /// x < y ? x : y (minsd's select; the operands here are never NaN where it matters).
@@ -60,9 +98,11 @@ pub(crate) fn setup4<const V: usize>(
     mut push: impl FnMut(TriRecord<V>),
 ) -> bool {
     // Window positions, vertex j of triangle l at [j][l] (`to_window`'s values), in
-    // submission order; the lanes are written without branches so that they vectorise.
-    let mut sx = [[0i64; 4]; 3];
-    let mut sy = [[0i64; 4]; 3];
+    // submission order, snapped (`snap`'s rounding, kept as the f64 integer it makes); the
+    // lanes are written without branches so that they vectorise.
+    let s = SUB as f64;
+    let mut sx = [[0f64; 4]; 3];
+    let mut sy = [[0f64; 4]; 3];
     let mut zw = [[0f64; 4]; 3];
     let mut iw = [[0f64; 4]; 3];
     let mut refuse = [false; 4];
@@ -85,21 +125,23 @@ pub(crate) fn setup4<const V: usize>(
         let xw = lanes(|l| (px[l] * inv_w[l] + 1.0) * 0.5 * vp.width + vp.x);
         let yw = lanes(|l| (py[l] * inv_w[l] + 1.0) * 0.5 * vp.height + vp.y);
         let z = lanes(|l| 0.5 * (pz[l] * inv_w[l]) + 0.5);
+        let mut ok = [false; 4];
         for l in 0..4 {
             refuse[l] |= !(zero[l] == 0.0) | (dmin[l] < 0.0);
-            let ok = (pw[l] > 0.0)
+            ok[l] = (pw[l] > 0.0)
                 & (xw[l].abs() < MAX_WINDOW)
                 & (yw[l].abs() < MAX_WINDOW)
                 & (z[l] * 0.0 == 0.0)
                 & (inv_w[l] * 0.0 == 0.0);
-            dead[l] |= !ok;
-            // A record holds i32 coordinates (`TriRecord::of`): a vertex beyond ±2^22 pixels
-            // (snapped, beyond ±2^30) may not fit, and its four take the other path.
-            refuse[l] |= ok & !((xw[l].abs() < I32_PIXELS) & (yw[l].abs() < I32_PIXELS));
-            // (A dropped lane snaps 0: `snap` takes only coordinates inside the limit.)
-            sx[j][l] = snap(if ok { xw[l] } else { 0.0 });
-            sy[j][l] = snap(if ok { yw[l] } else { 0.0 });
+            dead[l] |= !ok[l];
+            // Beyond ±2^17 pixels the lanes' f64 integers (below) may not be exact, and the
+            // four take the other path.
+            refuse[l] |= ok[l] & !((xw[l].abs() < LANE_PIXELS) & (yw[l].abs() < LANE_PIXELS));
         }
+        // `snap`'s rounding; a dropped lane snaps 0, as `snap` is given only coordinates
+        // inside the limit.
+        sx[j] = lanes(|l| (if ok[l] { xw[l] } else { 0.0 } * s + SNAP_M) - SNAP_M);
+        sy[j] = lanes(|l| (if ok[l] { yw[l] } else { 0.0 } * s + SNAP_M) - SNAP_M);
         zw[j] = z;
         iw[j] = inv_w;
     }
@@ -107,35 +149,79 @@ pub(crate) fn setup4<const V: usize>(
         return false;
     }
 
-    // Culling, the box and the canonical order, per lane (setup's integers).
-    let mut cov = [None; 4];
-    let mut order = [[0usize; 3]; 4];
-    let mut area = [1i64; 4];
-    for l in 0..4 {
-        if dead[l] {
-            continue;
-        }
-        let xy = [[sx[0][l], sy[0][l]], [sx[1][l], sy[1][l]], [sx[2][l], sy[2][l]]];
-        let Some(c) = coverage_xy(xy, cull, front_face, clamp) else { continue };
-        order[l] = canonical_order(xy, c.area2);
-        area[l] = c.area2.abs();
-        cov[l] = Some(c);
-    }
-    if cov.iter().all(Option::is_none) {
+    // `coverage_xy` in lanes. The snapped coordinates are integers below 2^25 in magnitude,
+    // their differences below 2^26, so every product below is exact and the doubled area
+    // (below 2^53) too: each lane has the i64 arithmetic's values.
+    let a2 = lanes(|l| (sx[1][l] - sx[0][l]) * (sy[2][l] - sy[0][l]) - (sx[2][l] - sx[0][l]) * (sy[1][l] - sy[0][l]));
+    let ccw_front = front_face == FrontFace::Ccw;
+    // `is_culled`: zero area always, else by the cull face (a dropped lane has area 0).
+    let front = lanes_b(|l| (a2[l] > 0.0) == ccw_front);
+    let drawn_face = lanes_b(|l| match cull {
+        CullFace::None => true,
+        CullFace::Front => !front[l],
+        CullFace::Back => front[l],
+        CullFace::FrontAndBack => false,
+    });
+    // The pixel box in i32 lanes: pixel x is a candidate iff its centre SUB·x + HALF lies in
+    // [xmin, xmax] (`coverage_xy`'s floor divisions as arithmetic shifts).
+    let int = |a: &L| -> [i32; 4] { std::array::from_fn(|l| exact_i32(a[l])) };
+    let (ix, iy) = ([int(&sx[0]), int(&sx[1]), int(&sx[2])], [int(&sy[0]), int(&sy[1]), int(&sy[2])]);
+    let c32 = clamp.map(|c| c.clamp(i32::MIN as i64, i32::MAX as i64) as i32);
+    let (half, sub) = (HALF as i32, SUB as i32);
+    let bits = SUBPIXEL_BITS;
+    let bx0 = lanes_i(|l| ((ix[0][l].min(ix[1][l]).min(ix[2][l]) - half + sub - 1) >> bits).max(c32[0]));
+    let by0 = lanes_i(|l| ((iy[0][l].min(iy[1][l]).min(iy[2][l]) - half + sub - 1) >> bits).max(c32[1]));
+    let bx1 = lanes_i(|l| (((ix[0][l].max(ix[1][l]).max(ix[2][l]) - half) >> bits) + 1).min(c32[2]));
+    let by1 = lanes_i(|l| (((iy[0][l].max(iy[1][l]).max(iy[2][l]) - half) >> bits) + 1).min(c32[3]));
+    let live = lanes_b(|l| !dead[l] & (a2[l] != 0.0) & drawn_face[l] & (bx0[l] < bx1[l]) & (by0[l] < by1[l]));
+    if !live.iter().any(|&d| d) {
         return true;
     }
 
-    // The canonical vertices: vertex k of lane l is its triangle's vertex order[l][k].
-    let pick = |a: &[L; 3], k: usize| lanes(|l| a[order[l][k]][l]);
-    let pick_i = |a: &[[i64; 4]; 3], k: usize| -> [i64; 4] { std::array::from_fn(|l| a[order[l][k]][l]) };
-    let (cx, cy) = ([pick_i(&sx, 0), pick_i(&sx, 1), pick_i(&sx, 2)], [pick_i(&sy, 0), pick_i(&sy, 1), pick_i(&sy, 2)]);
-    // `setup_geometry`'s plane factors.
-    let s = SUB as f64;
-    let x1 = lanes(|l| (cx[1][l] - cx[0][l]) as f64 / s);
-    let y1 = lanes(|l| (cy[1][l] - cy[0][l]) as f64 / s);
-    let x2 = lanes(|l| (cx[2][l] - cx[0][l]) as f64 / s);
-    let y2 = lanes(|l| (cy[2][l] - cy[0][l]) as f64 / s);
-    let inv_d = lanes(|l| (s * s) / area[l] as f64);
+    // `canonical_order` in lanes: counter-clockwise (vertices 1 and 2 swapped where the area
+    // is negative), then rotated so that the first lowest (y, then x) vertex comes first.
+    // Decisions are lane masks (all ones or zero), and the canonical vertex k is picked from
+    // the submission vertices by them, with bitwise operations, which vectorise (compares and
+    // selects on numbers did not).
+    let neg = mask(|l| a2[l] < 0.0);
+    let ccw = |a: &[L; 3]| [a[0], sel(&neg, &a[2], &a[1]), sel(&neg, &a[1], &a[2])];
+    let (cwx, cwy) = (ccw(&sx), ccw(&sy));
+    let below = |xi: &L, yi: &L, xj: &L, yj: &L| {
+        let (lt, eq, xlt) = (mask(|l| yi[l] < yj[l]), mask(|l| yi[l] == yj[l]), mask(|l| xi[l] < xj[l]));
+        std::array::from_fn(|l| lt[l] | (eq[l] & xlt[l]))
+    };
+    let b10: M = below(&cwx[1], &cwy[1], &cwx[0], &cwy[0]);
+    let (xl, yl) = (sel(&b10, &cwx[1], &cwx[0]), sel(&b10, &cwy[1], &cwy[0]));
+    let b2: M = below(&cwx[2], &cwy[2], &xl, &yl);
+    // The first vertex's counter-clockwise position: 0, 1 or 2.
+    let f: [M; 3] = [std::array::from_fn(|l| !b2[l] & !b10[l]), std::array::from_fn(|l| !b2[l] & b10[l]), b2];
+    // Canonical vertex k is counter-clockwise position (first + k) mod 3, which is
+    // submission vertex 0, or 1 and 2 (swapped where the area is negative).
+    let vertex_masks = |k: usize| -> [M; 3] {
+        let p = |i: usize| &f[(i + 3 - k) % 3];
+        let (p1, p2) = (p(1), p(2));
+        [
+            *p(0),
+            std::array::from_fn(|l| (p1[l] & !neg[l]) | (p2[l] & neg[l])),
+            std::array::from_fn(|l| (p2[l] & !neg[l]) | (p1[l] & neg[l])),
+        ]
+    };
+    let vm = [vertex_masks(0), vertex_masks(1), vertex_masks(2)];
+    let pick = |a: &[L; 3], k: usize| -> L {
+        let m = &vm[k];
+        lanes(|l| {
+            let b = |j: usize| a[j][l].to_bits() & m[j][l];
+            f64::from_bits(b(0) | b(1) | b(2))
+        })
+    };
+    let (cx, cy) = ([pick(&sx, 0), pick(&sx, 1), pick(&sx, 2)], [pick(&sy, 0), pick(&sy, 1), pick(&sy, 2)]);
+    // `setup_geometry`'s plane factors (the differences of exact integers: `as f64` of the
+    // i64 differences).
+    let x1 = lanes(|l| (cx[1][l] - cx[0][l]) / s);
+    let y1 = lanes(|l| (cy[1][l] - cy[0][l]) / s);
+    let x2 = lanes(|l| (cx[2][l] - cx[0][l]) / s);
+    let y2 = lanes(|l| (cy[2][l] - cy[0][l]) / s);
+    let inv_d = lanes(|l| (s * s) / a2[l].abs());
     // `plane_of` in lanes: c, dx, dy of each lane's plane.
     let plane = |f0: L, f1: L, f2: L| -> [L; 3] {
         let d1 = lanes(|l| f1[l] - f0[l]);
@@ -154,28 +240,31 @@ pub(crate) fn setup4<const V: usize>(
     let mut var = [[[0f64; 4]; 3]; V];
     for k in 0..V {
         if read & (1 << k) != 0 {
-            let f = |j: usize| lanes(|l| o[l][order[l][j]].varyings[k] as f64 * w[j][l]);
+            let v = |j: usize| lanes(|l| o[l][j].varyings[k] as f64);
+            let sv = [v(0), v(1), v(2)];
+            let f = |j: usize| {
+                let p = pick(&sv, j);
+                lanes(|l| p[l] * w[j][l])
+            };
             var[k] = plane(f(0), f(1), f(2));
         }
     }
-    for (l, c) in cov.iter().enumerate() {
-        let Some(c) = c else { continue };
-        let mut var_w = [Plane::default(); V];
-        for k in 0..V {
-            if read & (1 << k) != 0 {
-                var_w[k] = at(&var[k], l);
-            }
+    // A flat varying: the provoking (last) vertex's value (`Tri::set_flat`).
+    for k in 0..V {
+        if flat_mask & read & (1 << k) != 0 {
+            var[k] = [lanes(|l| o[l][2].varyings[k] as f64), [0.0; 4], [0.0; 4]];
         }
-        // A flat varying: the provoking (last) vertex's value (`Tri::set_flat`).
-        if flat_mask != 0 {
-            for k in 0..V {
-                if flat_mask & read & (1 << k) != 0 {
-                    var_w[k] = Plane { c: o[l][2].varyings[k] as f64, dx: 0.0, dy: 0.0 };
-                }
-            }
+    }
+    let (cxi, cyi) = ([int(&cx[0]), int(&cx[1]), int(&cx[2])], [int(&cy[0]), int(&cy[1]), int(&cy[2])]);
+    for l in 0..4 {
+        if !live[l] {
+            continue;
         }
-        let xy = |k: usize| [cx[k][l] as i32, cy[k][l] as i32];
-        push(TriRecord::new([xy(0), xy(1), xy(2)], c.bbox, c.front, at(&zp, l), at(&wp, l), var_w));
+        // (An unread varying's plane is zero, as `Plane::default()`.)
+        let var_w = std::array::from_fn(|k| at(&var[k], l));
+        let xy = |k: usize| [cxi[k][l], cyi[k][l]];
+        let bbox = [bx0[l], by0[l], bx1[l], by1[l]];
+        push(TriRecord::new([xy(0), xy(1), xy(2)], bbox, front[l], at(&zp, l), at(&wp, l), var_w));
     }
     true
 }
@@ -300,19 +389,24 @@ mod tests {
         TriRecord::of(&tri)
     }
 
-    fn bits<const V: usize>(r: &TriRecord<V>) -> Vec<u64> {
+    /// The record's bits, its planes of the varyings not in `read` left out.
+    fn bits<const V: usize>(r: &TriRecord<V>, read: u64) -> Vec<u64> {
         let mut v: Vec<u64> = r.xy.iter().flatten().map(|&c| c as u64).collect();
         v.extend(r.bbox().iter().map(|&c| c as u64));
         v.push(r.front() as u64);
-        for p in std::iter::once(&r.z).chain(std::iter::once(&r.inv_w)).chain(r.var_w.iter()) {
+        let var = r.var_w.iter().enumerate().filter(|&(k, _)| read & (1 << k) != 0).map(|(_, p)| p);
+        for p in std::iter::once(&r.z).chain(std::iter::once(&r.inv_w)).chain(var) {
             v.extend([p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()]);
         }
         v
     }
 
     /// Every lane's record is the one-triangle path's, bit for bit, over random small, large,
-    /// degenerate, culled, off-screen and near-limit triangles in every cull mode (and the
-    /// batches the lanes refuse are refused without a record pushed).
+    /// degenerate, culled, off-screen and near-limit triangles in every cull mode, with every
+    /// varying read or some (and the batches the lanes refuse are refused without a record
+    /// pushed). Some cases have a viewport of 260,000 × 140,000 pixels: vertices on both
+    /// sides of the lanes' ±2^17-pixel limit, and doubled areas up to ~2^50; some have large
+    /// triangles in one of 4,000,000² (past the limit: the lanes must refuse them).
     #[test]
     fn lanes_are_the_scalar_setup() {
         let mut s = 0x2545_f491_4f6c_dd1du64;
@@ -323,13 +417,27 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut taken, mut refused, mut drawn) = (0, 0, 0);
+        let (mut huge_drawn, mut huge_refused, mut giant_refused) = (0, 0, 0);
         for case in 0..8000 {
             let vp = Viewport { x: (case % 3) as f64 * 7.25, y: 0.0, width: 1280.0, height: 720.0 };
             let cull = [CullFace::None, CullFace::Back, CullFace::Front, CullFace::FrontAndBack][case % 4];
             let ff = if case % 5 == 0 { FrontFace::Cw } else { FrontFace::Ccw };
             let clamp = if case % 7 == 0 { [100, 50, 900, 600] } else { [0, 0, 1280, 720] };
             let flat = [0u64, 0b10, 0b1001][case % 3];
+            let read = [u64::MAX, 0b11, 0b1010, 0b1][case % 4];
             let kind = case % 7;
+            let huge = case % 11 == 3 && kind != 6;
+            // Triangles of ~800,000 pixels near the centre of a viewport of 4,000,000² pixels,
+            // over the target's corner: the lanes must refuse them (their doubled areas, ~2^55,
+            // are not exact in f64), as their vertices are past ±2^17 pixels.
+            let giant = case % 11 == 8 && kind != 6;
+            let (vp, clamp) = if huge {
+                (Viewport { x: -100_000.0, y: -70_000.0, width: 260_000.0, height: 140_000.0 }, [0, 0, 16_384, 16_384])
+            } else if giant {
+                (Viewport { x: -2e6, y: -2e6, width: 4e6, height: 4e6 }, [0, 0, 16_384, 16_384])
+            } else {
+                (vp, clamp)
+            };
             // Kind 6: right triangles with their corners on pixel centres (exactly: a
             // viewport of 1024×512 at a whole offset, w = 1), legs along rows and columns of
             // centres — equal y (the canonical order's ties) and the tie rule on every edge.
@@ -352,8 +460,12 @@ mod tests {
                     let r = (rnd() * 3.0) as usize;
                     return [c[r % 3], c[(r + 1) % 3], c[(r + 2) % 3]];
                 }
-                let size = [0.01, 0.2, 2.0, 1e-6, 0.003, 0.01][kind];
-                let (cx, cy) = (rnd() * 2.2 - 1.1, rnd() * 2.2 - 1.1);
+                let size = if giant { 0.4 } else { [0.01, 0.2, 2.0, 1e-6, 0.003, 0.01][kind] };
+                let (cx, cy) = if giant {
+                    (rnd() * 0.3 - 0.15, rnd() * 0.3 - 0.15)
+                } else {
+                    (rnd() * 2.2 - 1.1, rnd() * 2.2 - 1.1)
+                };
                 let w = if kind == 5 { 1e-30 + rnd() * 1e-3 } else { 0.5 + rnd() * 3.0 };
                 std::array::from_fn(|j| {
                     let mut x = cx + (rnd() - 0.5) * size;
@@ -372,21 +484,26 @@ mod tests {
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
             let mut got = Vec::new();
-            let ok = setup4(&o, &vp, cull, ff, clamp, flat, u64::MAX, |r| got.push(r));
+            let ok = setup4(&o, &vp, cull, ff, clamp, flat, read, |r| got.push(r));
             if !ok {
                 assert!(got.is_empty(), "case {case}: refused after pushing");
                 refused += 1;
+                huge_refused += huge as usize;
+                giant_refused += giant as usize;
                 continue;
             }
             taken += 1;
+            huge_drawn += huge as usize;
             let want: Vec<_> = o.iter().filter_map(|t| scalar(t, &vp, cull, ff, clamp, flat)).collect();
             drawn += want.len();
             assert_eq!(got.len(), want.len(), "case {case}: records");
             for (g, w) in got.iter().zip(&want) {
-                assert_eq!(bits(g), bits(w), "case {case}");
+                assert_eq!(bits(g, read), bits(w, read), "case {case}");
             }
         }
         // The cases exercise both sides.
         assert!(taken > 2000 && refused > 600 && drawn > 2000, "{taken} taken, {refused} refused, {drawn} drawn");
+        assert!(huge_drawn > 100 && huge_refused > 100, "huge viewport: {huge_drawn} taken, {huge_refused} refused");
+        assert!(giant_refused > 400, "giant triangles: {giant_refused} refused");
     }
 }
