@@ -6,17 +6,21 @@
 //! triangle a lane. The arithmetic is `to_window`'s and `setup_triangle`'s, operation for
 //! operation and in their order: IEEE +, −, ×, ÷ are correctly rounded lane by lane whatever
 //! the register width, so every lane has the bits the one-triangle path gives it. The integer
-//! decisions — culling, the pixel box, the canonical vertex order — are setup's own functions
-//! (`coverage_xy`, `canonical_order`) called per lane.
+//! decisions — culling, the pixel box, the canonical vertex order — are `coverage_xy`'s and
+//! `canonical_order`'s, made in lanes too: the snapped coordinates are kept as the exact f64
+//! integers `snap`'s rounding makes (below 2^25 for the ±2^17 pixels the lanes take), so the
+//! doubled area, below 2^53, is exact as well, and the decisions are lane masks.
 //!
 //! Why lanes: a small triangle's setup is a few hundred floating-point operations on data with
 //! no branches between them, and one triangle at a time they ran one or two to an
 //! instruction. Four triangles fill a 256-bit register (AVX2; two SSE2 registers on the
 //! baseline): the benchmark's (a) went from 111 to 68 M instructions of assembly and binning a
-//! draw (what remains is mostly the integer decisions per lane, the gathers into canonical
-//! order and the records' stores).
+//! draw; with the integer decisions in lanes as well (they were setup's functions per lane,
+//! and the canonical vertices were gathered through each lane's index), the whole draw went
+//! from 166.7 to 149.4 M instructions (session 16). What remains is mostly the records' stores,
+//! lane by lane.
 //!
-//! Anything else — a vertex outside a plane or not finite, a vertex beyond ±2^22 pixels — and
+//! Anything else — a vertex outside a plane or not finite, a vertex beyond ±2^17 pixels — and
 //! the caller sets the four up one at a time, in order: the lanes only ever take the cases
 //! whose every step they reproduce (tests: `lanes_are_the_scalar_setup`).
 
@@ -154,7 +158,8 @@ pub(crate) fn setup4<const V: usize>(
     // (below 2^53) too: each lane has the i64 arithmetic's values.
     let a2 = lanes(|l| (sx[1][l] - sx[0][l]) * (sy[2][l] - sy[0][l]) - (sx[2][l] - sx[0][l]) * (sy[1][l] - sy[0][l]));
     let ccw_front = front_face == FrontFace::Ccw;
-    // `is_culled`: zero area always, else by the cull face (a dropped lane has area 0).
+    // `is_culled`: zero area always, else by the cull face (a dropped lane is not drawn
+    // either: `live` below).
     let front = lanes_b(|l| (a2[l] > 0.0) == ccw_front);
     let drawn_face = lanes_b(|l| match cull {
         CullFace::None => true,
