@@ -41,13 +41,9 @@ const SNAP_M: f64 = 6_755_399_441_055_744.0;
 /// One value for each of the four triangles.
 type L = [f64; 4];
 
+/// One value for each of the four lanes (triangles).
 #[inline(always)]
-fn lanes(f: impl Fn(usize) -> f64) -> L {
-    [f(0), f(1), f(2), f(3)]
-}
-
-#[inline(always)]
-fn lanes_b(f: impl Fn(usize) -> bool) -> [bool; 4] {
+fn lanes<T>(f: impl Fn(usize) -> T) -> [T; 4] {
     [f(0), f(1), f(2), f(3)]
 }
 
@@ -56,18 +52,13 @@ type M = [u64; 4];
 
 #[inline(always)]
 fn mask(f: impl Fn(usize) -> bool) -> M {
-    [0, 1, 2, 3].map(|l| 0u64.wrapping_sub(f(l) as u64))
+    lanes(|l| 0u64.wrapping_sub(f(l) as u64))
 }
 
 /// a where m is set, else b, bit for bit.
 #[inline(always)]
 fn sel(m: &M, a: &L, b: &L) -> L {
     lanes(|l| f64::from_bits((a[l].to_bits() & m[l]) | (b[l].to_bits() & !m[l])))
-}
-
-#[inline(always)]
-fn lanes_i(f: impl Fn(usize) -> i32) -> [i32; 4] {
-    [f(0), f(1), f(2), f(3)]
 }
 
 /// A snapped coordinate of the lanes (an integer below 2^25 in magnitude) as i32.
@@ -160,8 +151,8 @@ pub(crate) fn setup4<const V: usize>(
     let ccw_front = front_face == FrontFace::Ccw;
     // `is_culled`: zero area always, else by the cull face (a dropped lane is not drawn
     // either: `live` below).
-    let front = lanes_b(|l| (a2[l] > 0.0) == ccw_front);
-    let drawn_face = lanes_b(|l| match cull {
+    let front = lanes(|l| (a2[l] > 0.0) == ccw_front);
+    let drawn_face = lanes(|l| match cull {
         CullFace::None => true,
         CullFace::Front => !front[l],
         CullFace::Back => front[l],
@@ -174,11 +165,11 @@ pub(crate) fn setup4<const V: usize>(
     let c32 = clamp.map(|c| c.clamp(i32::MIN as i64, i32::MAX as i64) as i32);
     let (half, sub) = (HALF as i32, SUB as i32);
     let bits = SUBPIXEL_BITS;
-    let bx0 = lanes_i(|l| ((ix[0][l].min(ix[1][l]).min(ix[2][l]) - half + sub - 1) >> bits).max(c32[0]));
-    let by0 = lanes_i(|l| ((iy[0][l].min(iy[1][l]).min(iy[2][l]) - half + sub - 1) >> bits).max(c32[1]));
-    let bx1 = lanes_i(|l| (((ix[0][l].max(ix[1][l]).max(ix[2][l]) - half) >> bits) + 1).min(c32[2]));
-    let by1 = lanes_i(|l| (((iy[0][l].max(iy[1][l]).max(iy[2][l]) - half) >> bits) + 1).min(c32[3]));
-    let live = lanes_b(|l| !dead[l] & (a2[l] != 0.0) & drawn_face[l] & (bx0[l] < bx1[l]) & (by0[l] < by1[l]));
+    let bx0 = lanes(|l| ((ix[0][l].min(ix[1][l]).min(ix[2][l]) - half + sub - 1) >> bits).max(c32[0]));
+    let by0 = lanes(|l| ((iy[0][l].min(iy[1][l]).min(iy[2][l]) - half + sub - 1) >> bits).max(c32[1]));
+    let bx1 = lanes(|l| (((ix[0][l].max(ix[1][l]).max(ix[2][l]) - half) >> bits) + 1).min(c32[2]));
+    let by1 = lanes(|l| (((iy[0][l].max(iy[1][l]).max(iy[2][l]) - half) >> bits) + 1).min(c32[3]));
+    let live = lanes(|l| !dead[l] & (a2[l] != 0.0) & drawn_face[l] & (bx0[l] < bx1[l]) & (by0[l] < by1[l]));
     if !live.iter().any(|&d| d) {
         return true;
     }
