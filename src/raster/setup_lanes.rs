@@ -80,9 +80,11 @@ fn min_sel(x: f64, y: f64) -> f64 {
 /// drawn one's record handed to `push`, in order. Returns false, having pushed nothing, when
 /// one of them is not a case the lanes take (see the module comment); the caller then sets
 /// them up one by one. A triangle dropped here (w ≤ 0 or a window coordinate past the limit,
-/// culled, or empty in `clamp`) is dropped by the one-triangle path too.
+/// culled, or empty in `clamp`) is dropped by the one-triangle path too. `AVX2`: the copy
+/// compiled for AVX2 (it picks the canonical vertices by bitwise masks, the baseline by
+/// gathering; the same bits).
 #[inline(always)]
-pub(crate) fn setup4<const V: usize>(
+pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     o: &[[VsOut<V>; 3]; 4],
     vp: &Viewport,
     cull: CullFace,
@@ -203,12 +205,20 @@ pub(crate) fn setup4<const V: usize>(
         ]
     };
     let vm = [vertex_masks(0), vertex_masks(1), vertex_masks(2)];
+    // Without AVX2 (SSE2 has no 64-bit integer compares), LLVM left the masks' bitwise picks
+    // scalar, three ands and two ors a value: there each lane's vertex number is gathered
+    // by instead (the same value either way: exactly one of a vertex's masks is set).
     let pick = |a: &[L; 3], k: usize| -> L {
-        let m = &vm[k];
-        lanes(|l| {
-            let b = |j: usize| a[j][l].to_bits() & m[j][l];
-            f64::from_bits(b(0) | b(1) | b(2))
-        })
+        if AVX2 {
+            let m = &vm[k];
+            lanes(|l| {
+                let b = |j: usize| a[j][l].to_bits() & m[j][l];
+                f64::from_bits(b(0) | b(1) | b(2))
+            })
+        } else {
+            let m = &vm[k];
+            lanes(|l| a[((m[1][l] & 1) | (m[2][l] & 2)) as usize][l])
+        }
     };
     let (cx, cy) = ([pick(&sx, 0), pick(&sx, 1), pick(&sx, 2)], [pick(&sy, 0), pick(&sy, 1), pick(&sy, 2)]);
     // `setup_geometry`'s plane factors (the differences of exact integers: `as f64` of the
@@ -292,7 +302,7 @@ pub(super) fn assemble_fours<const V: usize, VS: VertexShader<V>>(
 }
 
 macro_rules! assemble_fours_for {
-    ($(#[$attr:meta])* $name:ident) => {
+    ($avx2:literal, $(#[$attr:meta])* $name:ident) => {
         $(#[$attr])*
         fn $name<const V: usize, VS: VertexShader<V>>(
             vs: &VS,
@@ -304,16 +314,18 @@ macro_rules! assemble_fours_for {
             read: u64,
             out: &mut Assembled<V>,
         ) -> usize {
-            assemble_fours_body(vs, vertices, idx, first_no, state, clamp, read, out)
+            assemble_fours_body(vs, vertices, idx, first_no, state, clamp, read, $avx2, out)
         }
     };
 }
 
 assemble_fours_for!(
+    false,
     #[inline(never)]
     assemble_fours_baseline
 );
 assemble_fours_for!(
+    true,
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
@@ -329,6 +341,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
     state: &RasterState,
     clamp: [i64; 4],
     read: u64,
+    avx2: bool,
     out: &mut Assembled<V>,
 ) -> usize {
     let mut bad = 0;
@@ -344,7 +357,16 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
             }
         }
         let st = state;
-        if setup4(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, |r| out.push_record(r)) {
+        // (`setup4`'s picks chosen here, by the flag the two compiled copies pass: carried as
+        // a const parameter through this function instead, the AVX2 copy's code came out
+        // 1.4 % longer — LLVM's partitioning, not the code — docs/raster.md, session 17.)
+        let push = |r| out.push_record(r);
+        let taken = if avx2 {
+            setup4::<V, true>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, push)
+        } else {
+            setup4::<V, false>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, push)
+        };
+        if taken {
             continue;
         }
         for (t, o) in o.iter().enumerate() {
@@ -480,7 +502,14 @@ mod tests {
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
             let mut got = Vec::new();
-            let ok = setup4(&o, &vp, cull, ff, clamp, flat, read, |r| got.push(r));
+            let ok = setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, read, |r| got.push(r));
+            // The baseline's gathered picks give the same records.
+            let mut gathered = Vec::new();
+            assert_eq!(setup4::<4, false>(&o, &vp, cull, ff, clamp, flat, read, |r| gathered.push(r)), ok);
+            assert_eq!(gathered.len(), got.len(), "case {case}: records");
+            for (g, a) in gathered.iter().zip(&got) {
+                assert_eq!(bits(g, read), bits(a, read), "case {case}");
+            }
             if !ok {
                 assert!(got.is_empty(), "case {case}: refused after pushing");
                 refused += 1;
