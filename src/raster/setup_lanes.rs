@@ -206,8 +206,10 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     };
     let vm = [vertex_masks(0), vertex_masks(1), vertex_masks(2)];
     // Without AVX2 (SSE2 has no 64-bit integer compares), LLVM left the masks' bitwise picks
-    // scalar, three ands and two ors a value: there each lane's vertex number is gathered
-    // by instead (the same value either way: exactly one of a vertex's masks is set).
+    // scalar, three ands and two ors a value: there each lane's value is gathered by its
+    // vertex's number instead (the same value either way: exactly one of the masks is set).
+    // (`m` is taken in each branch: taken once above the branch, the same code gave the AVX2
+    // copy 1.4 % more instructions a draw, LLVM's choice.)
     let pick = |a: &[L; 3], k: usize| -> L {
         if AVX2 {
             let m = &vm[k];
