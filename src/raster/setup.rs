@@ -55,14 +55,17 @@ pub struct WinVert<const V: usize> {
 /// i64 overflow in the edge functions (clipping keeps real geometry far inside it).
 pub(crate) const MAX_WINDOW: f64 = (1u64 << 40) as f64;
 
+/// `snap`'s rounding constant, 1.5·2^52: adding and removing it rounds a value below 2^51 in
+/// magnitude to an integer, half to even (the lane setup rounds with it too).
+pub(crate) const SNAP_M: f64 = 6_755_399_441_055_744.0;
+
 /// A window coordinate (|xw| < MAX_WINDOW, checked by the caller) snapped to sub-pixels:
 /// round-half-even of xw·SUB, below 2^48 in magnitude, so `round_ties_even`'s first branch
 /// is the one taken and the integer conversion cannot saturate (one instruction, not the
 /// saturating conversion's compare-and-select sequence).
 #[inline(always)]
 pub(crate) fn snap(xw: f64) -> i64 {
-    const M: f64 = 6_755_399_441_055_744.0;
-    let r = (xw * SUB as f64 + M) - M;
+    let r = (xw * SUB as f64 + SNAP_M) - SNAP_M;
     debug_assert!(r.abs() < (1u64 << 48) as f64, "snap of {xw} outside the window limit");
     // SAFETY: |xw| < 2^40, so r is an integer below 2^48 in magnitude: finite, inside i64.
     unsafe { r.to_int_unchecked::<i64>() }
@@ -200,8 +203,9 @@ pub fn coverage<const V: usize>(
     coverage_xy([[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]], cull, front_face, clamp)
 }
 
-/// `coverage` from the snapped coordinates alone (what it reads of the vertices; the lane
-/// setup, setup_lanes.rs, has them without `WinVert`s).
+/// `coverage` from the snapped coordinates alone (what it reads of the vertices;
+/// `setup_geometry` has them at hand). The lane setup, setup_lanes.rs, makes the same
+/// decisions in lanes.
 #[inline(always)]
 pub fn coverage_xy(v: [[i64; 2]; 3], cull: CullFace, front_face: FrontFace, clamp: [i64; 4]) -> Option<Coverage> {
     let a2 = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]);

@@ -25,7 +25,7 @@
 //! whose every step they reproduce (tests: `lanes_are_the_scalar_setup`).
 
 use super::isa::Isa;
-use super::setup::{HALF, MAX_WINDOW, Plane, SUB, SUBPIXEL_BITS, TriRecord};
+use super::setup::{HALF, MAX_WINDOW, Plane, SNAP_M, SUB, SUBPIXEL_BITS, TriRecord};
 use super::shader::{VertexShader, VsOut};
 use super::state::{CullFace, FrontFace, RasterState, Viewport};
 use super::{Assembled, RECORD, assemble_triangle};
@@ -34,9 +34,6 @@ use super::{Assembled, RECORD, assemble_triangle};
 /// coordinates (below 2^25 sub-pixels) and the doubled area (below 2^53) are exact integers
 /// in f64 lanes.
 const LANE_PIXELS: f64 = (1u64 << 17) as f64;
-
-/// `snap`'s rounding constant, 1.5·2^52.
-const SNAP_M: f64 = 6_755_399_441_055_744.0;
 
 /// One value for each of the four triangles.
 type L = [f64; 4];
