@@ -462,6 +462,17 @@ impl<const V: usize> TriRecord<V> {
     /// magnitude, so the i32 lanes are exact. None for a larger triangle.
     #[inline(always)]
     pub fn block_mask<const AVX2: bool>(&self, xb: i64, yb: i64, [x0, y0, x1, y1]: [i64; 4]) -> Option<u64> {
+        let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
+        // The same integers in lanes: the three edges' set-up at once (the scalar form below
+        // is ~120 instructions an entry, most of them moves between registers and the stack).
+        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        if AVX2 {
+            let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
+            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+            // CPU has it (raster::isa).
+            let bits = unsafe { block_avx2(&self.xy, px, py, y1 - yb, window) }?;
+            return Some(if y0 > yb { bits & !0xff } else { bits });
+        }
         let v = self.xy;
         let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
         let (ymin, ymax) = (v[0][1].min(v[1][1]).min(v[2][1]), v[0][1].max(v[1][1]).max(v[2][1]));
@@ -482,7 +493,6 @@ impl<const V: usize> TriRecord<V> {
             k[i] = -dy * (px - p[0]) + dx * (py - p[1]) - bias;
             (sx[i], dk[i]) = (-dy * SUB as i32, dx * SUB as i32);
         }
-        let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
         let bits = rows_for::<AVX2>(k, sx, dk, y1 - yb, window);
         // Row yb is outside the box when y0 is odd.
         Some(if y0 > yb { bits & !0xff } else { bits })
@@ -930,8 +940,73 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
     use std::arch::x86_64::*;
     let c = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let lane = |i: usize| _mm256_add_epi32(_mm256_set1_epi32(k[i]), _mm256_mullo_epi32(c, _mm256_set1_epi32(sx[i])));
-    let (mut e0, mut e1, mut e2) = (lane(0), lane(1), lane(2));
-    let (d0, d1, d2) = (_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2]));
+    let e = [lane(0), lane(1), lane(2)];
+    let d = [_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2])];
+    // SAFETY: compiled for AVX2, as this function is.
+    unsafe { rows_avx2_lanes(e, d, rows, window) }
+}
+
+/// `block_mask` in 256-bit lanes from the canonical vertices `xy`, the block's first centre
+/// (px, py) in sub-pixels: the same test of the extent (the largest minus the smallest
+/// coordinate, wrapping, read as u32), the same bias, edge values and steps as the scalar
+/// form, each a lane of three (vertex i and vertex i + 1 side by side), then
+/// `rows_avx2_lanes`. (`block_masks_are_the_coverage` checks it against the scalar form.)
+#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
+    use std::arch::x86_64::*;
+    // x0 y0 x1 y1 | x2 y2 0 0.
+    let lo = unsafe { _mm_loadu_si128(xy.as_ptr() as *const __m128i) };
+    let hi = unsafe { _mm_loadl_epi64(xy.as_ptr().add(2) as *const __m128i) };
+    let v = _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(lo), hi);
+    // Lanes 0–2: x of vertex i (p) and of vertex i + 1 (q); lanes 4–6 their y.
+    let p = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 2, 4, 0, 1, 3, 5, 1));
+    let q = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(2, 4, 0, 2, 3, 5, 1, 3));
+    // The extent: lanes 0 and 1 of the pairwise max (min) together hold all three vertices.
+    let (mx, mn) = (_mm256_max_epi32(p, q), _mm256_min_epi32(p, q));
+    let mx = _mm256_max_epi32(mx, _mm256_shuffle_epi32::<0b01>(mx));
+    let mn = _mm256_min_epi32(mn, _mm256_shuffle_epi32::<0b01>(mn));
+    let span = _mm256_sub_epi32(mx, mn);
+    let limit = _mm256_set1_epi32(BLOCK_EXTENT);
+    // Lanes 0 (x) and 4 (y): span ≤ BLOCK_EXTENT as u32 iff max_u32(span, limit) = limit.
+    let within = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_max_epu32(span, limit), limit)));
+    if within & 0x11 != 0x11 {
+        return None;
+    }
+    let d = _mm256_sub_epi32(q, p);
+    let (dx, dy) = (_mm256_castsi256_si128(d), _mm256_extracti128_si256::<1>(d));
+    let (xs, ys) = (_mm256_castsi256_si128(p), _mm256_extracti128_si256::<1>(p));
+    // `edge_functions`' bias, 1 for an exclusive edge: 1 + ((dy + (dx >> 31)) >> 31).
+    let key = _mm_add_epi32(dy, _mm_srai_epi32::<31>(dx));
+    let bias = _mm_add_epi32(_mm_set1_epi32(1), _mm_srai_epi32::<31>(key));
+    // k = −dy·(px − xi) + dx·(py − yi) − bias; a column's step −dy·SUB, a row's dx·SUB.
+    let along = _mm_mullo_epi32(dx, _mm_sub_epi32(_mm_set1_epi32(py), ys));
+    let across = _mm_mullo_epi32(dy, _mm_sub_epi32(_mm_set1_epi32(px), xs));
+    let k = _mm256_castsi128_si256(_mm_sub_epi32(_mm_sub_epi32(along, across), bias));
+    let sx = _mm256_castsi128_si256(_mm_sub_epi32(_mm_setzero_si128(), _mm_slli_epi32::<{ SUBPIXEL_BITS as i32 }>(dy)));
+    let dk = _mm256_castsi128_si256(_mm_slli_epi32::<{ SUBPIXEL_BITS as i32 }>(dx));
+    let c = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let at = |x: __m256i, i: i32| _mm256_permutevar8x32_epi32(x, _mm256_set1_epi32(i));
+    let lane = |i: i32| _mm256_add_epi32(at(k, i), _mm256_mullo_epi32(c, at(sx, i)));
+    // SAFETY: compiled for AVX2, as this function is.
+    Some(unsafe { rows_avx2_lanes([lane(0), lane(1), lane(2)], [at(dk, 0), at(dk, 1), at(dk, 2)], rows, window) })
+}
+
+/// `rows_avx2`'s rows from the edges' first row `e` (lane c: column c) and their steps a
+/// row `d`.
+#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn rows_avx2_lanes(
+    e: [std::arch::x86_64::__m256i; 3],
+    d: [std::arch::x86_64::__m256i; 3],
+    rows: i64,
+    window: u64,
+) -> u64 {
+    use std::arch::x86_64::*;
+    let [mut e0, mut e1, mut e2] = e;
+    let [d0, d1, d2] = d;
     // All eight rows, without a branch on how many are wanted (the loop's exit, at a row
     // count that changes from triangle to triangle, was mispredicted), the rows past `rows`
     // masked off after: their values may wrap, and are never read.
