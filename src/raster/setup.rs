@@ -1010,15 +1010,25 @@ unsafe fn rows_avx2_lanes(
     // All eight rows, without a branch on how many are wanted (the loop's exit, at a row
     // count that changes from triangle to triangle, was mispredicted), the rows past `rows`
     // masked off after: their values may wrap, and are never read.
-    let mut bits = 0u64;
-    for r in 0..MASK_ROWS {
+    let mut row = || {
         let any_negative = _mm256_or_si256(_mm256_or_si256(e0, e1), e2);
-        let inside = !(_mm256_movemask_ps(_mm256_castsi256_ps(any_negative)) as u32) & 0xff;
-        bits |= (inside as u64) << (8 * r);
         e0 = _mm256_add_epi32(e0, d0);
         e1 = _mm256_add_epi32(e1, d1);
         e2 = _mm256_add_epi32(e2, d2);
-    }
+        any_negative
+    };
+    // Four rows' signs to one bit a lane: saturating packs keep each sign, and leave in each
+    // 128-bit half the four rows' columns 0–3 (low half) or 4–7 (high), row by row; the
+    // permute puts each row's two halves side by side, so bit 8r + c is row r, column c.
+    // (A movemask, a shift and an or a row cost 18 instructions more an entry.)
+    let order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+    let mut four = || {
+        let (a, b, c, d) = (row(), row(), row(), row());
+        let signs = _mm256_packs_epi16(_mm256_packs_epi32(a, b), _mm256_packs_epi32(c, d));
+        !(_mm256_movemask_epi8(_mm256_permutevar8x32_epi32(signs, order)) as u32) as u64
+    };
+    const _: () = assert!(MASK_ROWS == 8 && MASK_COLUMNS == 8, "two fours of rows of eight lanes");
+    let bits = four() | four() << 32;
     // Rows 0 … rows − 1 (rows ≤ 8), each within the window.
     let row_window = window * 0x0101_0101_0101_0101;
     let wanted = if rows >= MASK_ROWS { !0 } else { (1u64 << (8 * rows)) - 1 };
