@@ -13,7 +13,7 @@ use super::lanes::{F4, M4};
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
 use super::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use super::state::RasterState;
-use super::target::{TILE, TileMut};
+use super::target::{TILE, TILE_PIXELS, TileMut};
 
 /// Window depth at a pixel centre offset (rx, ry) from the triangle's origin, clamped to the
 /// depth range [0, 1] (only polygon offset or rounding can leave it) and stored as f32.
@@ -651,6 +651,17 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else {
         unreachable!("the caller checked both buffers")
     };
+    // The tile's buffers as arrays, and every quad's first pixel bounded by the last a quad
+    // can have (a no-op: a covered quad lies in the tile), so that the compiler sees each
+    // access in bounds and checks none (two compare-and-branch pairs a quad, one more a
+    // shaded quad).
+    let (Ok(depth), Ok(color)) =
+        (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
+    else {
+        unreachable!("a tile's buffers hold TILE_PIXELS pixels")
+    };
+    // (The quad at (TILE − 2, TILE − 2), the last one's first pixel.)
+    const LAST_QUAD: usize = TILE_PIXELS - TILE - 2;
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
@@ -669,7 +680,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let ry: &[f64; 4] = &std::array::from_fn(|l| fy + LANE_Y[l] - oy);
         let zp = tri.z.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
-        let base = r.local(xq, yq);
+        debug_assert!(r.local(xq, yq) <= LAST_QUAD, "a covered quad lies in its tile");
+        let base = r.local(xq, yq).min(LAST_QUAD);
         let q = &mut depth[base..base + TILE + 2];
         let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;
