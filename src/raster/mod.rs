@@ -188,10 +188,16 @@ fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
 ) {
     let t = tl.t;
-    let entries = || tl.batches.iter().flat_map(|b| b.tile_list(t).iter().map(move |&e| (b, e)));
-    let mut ahead = entries().skip(4);
-    for (b, e) in entries() {
-        if let Some((nb, next)) = ahead.next() {
+    // The entries gathered first, each with its chunk: a walk over the chunks' lists as they
+    // are, with a second walk four entries ahead for the prefetch, kept both walks' state on
+    // the stack, ~20 instructions an entry more. (A kept buffer from `pool` would need
+    // chunk numbers rather than references, and indexing by them cost ~14 an entry.)
+    let mut list: Vec<(&Batch<V>, u32)> = Vec::with_capacity(tl.batches.iter().map(|b| b.tile_list(t).len()).sum());
+    for b in tl.batches {
+        list.extend(b.tile_list(t).iter().map(|&e| (b, e)));
+    }
+    for (k, &(b, e)) in list.iter().enumerate() {
+        if let Some(&(nb, next)) = list.get(k + 4) {
             nb.records.prefetch(next, tl.record_bytes);
         }
         tl.ahead[0].step::<4>();
