@@ -665,6 +665,12 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
+    // The lanes' offsets read through a pointer the compiler cannot see into: knowing them,
+    // it saw that lanes 0 and 2 (1 and 3) share a column and evaluated each plane in
+    // two-lane halves with shuffles between them, 2–8 instructions more a plane than four
+    // lanes at once (the same values either way: `black_box` is the identity).
+    static LANES: [[f64; 4]; 2] = [LANE_X, LANE_Y];
+    let [lane_x, lane_y] = std::hint::black_box(&LANES);
     let mut quads = blk.quads;
     while quads != 0 {
         let b = quads.trailing_zeros();
@@ -676,8 +682,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         // (Per quad, not from a table made per triangle: read from the table, the planes'
         // evaluations for a shader reading many varyings were not vectorised, car +1.6 %.)
         let (fx, fy) = (xq as f64, yq as f64);
-        let rx: &[f64; 4] = &std::array::from_fn(|l| fx + LANE_X[l] - ox);
-        let ry: &[f64; 4] = &std::array::from_fn(|l| fy + LANE_Y[l] - oy);
+        let rx: &[f64; 4] = &std::array::from_fn(|l| fx + lane_x[l] - ox);
+        let ry: &[f64; 4] = &std::array::from_fn(|l| fy + lane_y[l] - oy);
         let zp = tri.z.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
         debug_assert!(r.local(xq, yq) <= LAST_QUAD, "a covered quad lies in its tile");
