@@ -665,12 +665,19 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
-    // The lanes' offsets read through a pointer the compiler cannot see into: knowing them,
-    // it saw that lanes 0 and 2 (1 and 3) share a column and evaluated each plane in
-    // two-lane halves with shuffles between them, 2–8 instructions more a plane than four
-    // lanes at once (the same values either way: `black_box` is the identity).
+    // The block's first quad's offsets and place; a quad's are 2j columns and 2k rows on.
+    // ((x + 0.5) − ox and adding a whole 2j to it are exact, as in `depth_rows`: the same
+    // values as the quad's own (x + 0.5) − ox.) The lanes' offsets are read from a static:
+    // the same source with the constants inline came out 138.4 M instructions a draw of (a)
+    // instead of 133.2 (LLVM evaluated the planes in two-lane halves with shuffles between,
+    // having seen that lanes 0 and 2, and 1 and 3, share a column), and with the offsets
+    // per quad as before, 136.3 through a `black_box` (car's frame +1.5 %) — count any
+    // change here.
     static LANES: [[f64; 4]; 2] = [LANE_X, LANE_Y];
-    let [lane_x, lane_y] = std::hint::black_box(&LANES);
+    let [lane_x, lane_y] = &LANES;
+    let rx0: [f64; 4] = std::array::from_fn(|l| blk.xb as f64 + lane_x[l] - ox);
+    let ry0: [f64; 4] = std::array::from_fn(|l| blk.yb as f64 + lane_y[l] - oy);
+    let block_at = r.local(blk.xb, blk.yb);
     let mut quads = blk.quads;
     while quads != 0 {
         let b = quads.trailing_zeros();
@@ -678,16 +685,17 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let covered = ((blk.lower >> b) & 3) as u32 | (((blk.upper >> b) & 3) as u32) << 2;
         let (j, k) = ((b & 15) as usize / 2, (b >> 4) as usize);
         let (xq, yq) = (blk.xb + 2 * j as i64, blk.yb + 2 * k as i64);
-        // Each lane's centre offset from the origin, (x + 0.5) − ox, as `shade_quad` makes it.
-        // (Per quad, not from a table made per triangle: read from the table, the planes'
-        // evaluations for a shader reading many varyings were not vectorised, car +1.6 %.)
-        let (fx, fy) = (xq as f64, yq as f64);
-        let rx: &[f64; 4] = &std::array::from_fn(|l| fx + lane_x[l] - ox);
-        let ry: &[f64; 4] = &std::array::from_fn(|l| fy + lane_y[l] - oy);
+        // Each lane's centre offset from the origin, (x + 0.5) − ox, as `shade_quad` makes it,
+        // from the block's. (Per quad, not from a table made per triangle: read from the
+        // table, the planes' evaluations for a shader reading many varyings were not
+        // vectorised, car +1.6 %.)
+        let (fj, fk) = ((2 * j) as f64, (2 * k) as f64);
+        let rx: &[f64; 4] = &std::array::from_fn(|l| rx0[l] + fj);
+        let ry: &[f64; 4] = &std::array::from_fn(|l| ry0[l] + fk);
         let zp = tri.z.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
         debug_assert!(r.local(xq, yq) <= LAST_QUAD, "a covered quad lies in its tile");
-        let base = r.local(xq, yq).min(LAST_QUAD);
+        let base = (block_at + 2 * k * TILE + 2 * j).min(LAST_QUAD);
         let q = &mut depth[base..base + TILE + 2];
         let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;
