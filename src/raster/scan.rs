@@ -694,8 +694,9 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let ry: &[f64; 4] = &std::array::from_fn(|l| ry0[l] + fk);
         let zp = tri.z.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
-        debug_assert!(r.local(xq, yq) <= LAST_QUAD, "a covered quad lies in its tile");
-        let base = (block_at + 2 * k * TILE + 2 * j).min(LAST_QUAD);
+        let at = block_at + 2 * k * TILE + 2 * j;
+        debug_assert!(at == r.local(xq, yq) && at <= LAST_QUAD, "a covered quad lies in its tile");
+        let base = at.min(LAST_QUAD);
         let q = &mut depth[base..base + TILE + 2];
         let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;

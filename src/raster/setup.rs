@@ -60,14 +60,15 @@ pub(crate) const MAX_WINDOW: f64 = (1u64 << 40) as f64;
 pub(crate) const SNAP_M: f64 = 6_755_399_441_055_744.0;
 
 /// A window coordinate (|xw| < MAX_WINDOW, checked by the caller) snapped to sub-pixels:
-/// round-half-even of xw·SUB, below 2^48 in magnitude, so `round_ties_even`'s first branch
+/// round-half-even of xw·SUB, at most 2^48 in magnitude, so `round_ties_even`'s first branch
 /// is the one taken and the integer conversion cannot saturate (one instruction, not the
 /// saturating conversion's compare-and-select sequence).
 #[inline(always)]
 pub(crate) fn snap(xw: f64) -> i64 {
     let r = (xw * SUB as f64 + SNAP_M) - SNAP_M;
-    debug_assert!(r.abs() < (1u64 << 48) as f64, "snap of {xw} outside the window limit");
-    // SAFETY: |xw| < 2^40, so r is an integer below 2^48 in magnitude: finite, inside i64.
+    // (The largest xw below 2^40 times SUB rounds up to 2^48 itself.)
+    debug_assert!(r.abs() <= (1u64 << 48) as f64, "snap of {xw} outside the window limit");
+    // SAFETY: |xw| < 2^40, so r is an integer of magnitude at most 2^48: finite, inside i64.
     unsafe { r.to_int_unchecked::<i64>() }
 }
 
