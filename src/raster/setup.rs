@@ -464,15 +464,23 @@ impl<const V: usize> TriRecord<V> {
     #[inline(always)]
     pub fn block_mask<const AVX2: bool>(&self, xb: i64, yb: i64, [x0, y0, x1, y1]: [i64; 4]) -> Option<u64> {
         let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
+        // The block's first centre (bounded by the box, which is near the vertices).
+        let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
+        let bits = self.block_rows::<AVX2>(px, py, y1 - yb, window)?;
+        // Row yb is outside the box when y0 is odd.
+        Some(if y0 > yb { bits & !0xff } else { bits })
+    }
+
+    /// `block_mask`'s rows from the block's first centre (px, py): None past `BLOCK_EXTENT`.
+    #[inline(always)]
+    fn block_rows<const AVX2: bool>(&self, px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
         // The same integers in lanes: the three edges' set-up at once (the scalar form below
         // is ~120 instructions an entry, most of them moves between registers and the stack).
         #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
         if AVX2 {
-            let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
-            let bits = unsafe { block_avx2(&self.xy, px, py, y1 - yb, window) }?;
-            return Some(if y0 > yb { bits & !0xff } else { bits });
+            return unsafe { block_avx2(&self.xy, px, py, rows, window) };
         }
         let v = self.xy;
         let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
@@ -482,8 +490,6 @@ impl<const V: usize> TriRecord<V> {
         {
             return None;
         }
-        // The block's first centre (bounded by the box, which is near the vertices).
-        let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
         let (mut k, mut sx, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
         for i in 0..3 {
             let (p, q) = (v[i], v[(i + 1) % 3]);
@@ -494,9 +500,7 @@ impl<const V: usize> TriRecord<V> {
             k[i] = -dy * (px - p[0]) + dx * (py - p[1]) - bias;
             (sx[i], dk[i]) = (-dy * SUB as i32, dx * SUB as i32);
         }
-        let bits = rows_for::<AVX2>(k, sx, dk, y1 - yb, window);
-        // Row yb is outside the box when y0 is odd.
-        Some(if y0 > yb { bits & !0xff } else { bits })
+        Some(rows_for::<AVX2>(k, sx, dk, rows, window))
     }
 }
 
