@@ -761,8 +761,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         return Err(DrawError::IndexOutOfRange { position, index: indices[position], vertices: vertices.len() });
     }
     let vp = &state.viewport;
-    let lim = 1.0e7;
-    if ![vp.x, vp.y, vp.width, vp.height].iter().all(|c| c.is_finite() && c.abs() <= lim)
+    if ![vp.x, vp.y, vp.width, vp.height].iter().all(|c| c.is_finite() && c.abs() <= setup::MAX_VIEWPORT)
         || vp.width <= 0.0
         || vp.height <= 0.0
     {

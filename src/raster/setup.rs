@@ -51,9 +51,18 @@ pub struct WinVert<const V: usize> {
     pub var_w: [f64; V],
 }
 
-/// Largest |window coordinate| accepted: beyond it the vertex is dropped rather than risking
-/// i64 overflow in the edge functions (clipping keeps real geometry far inside it).
+/// Largest |window coordinate| accepted: beyond it the vertex is dropped, so that `snap`'s
+/// conversion to i64 cannot saturate. (It is not what keeps the edge functions' products in
+/// i64: clipping keeps a triangle inside its viewport, and `MAX_VIEWPORT` bounds that.)
 pub(crate) const MAX_WINDOW: f64 = (1u64 << 40) as f64;
+
+/// Largest |x|, |y|, width and height of a viewport a draw accepts, in pixels (else
+/// `DrawError::InvalidViewport`). A clipped triangle lies in its viewport, so its snapped
+/// coordinates differ by at most 1e7·256 < 2^31.3 sub-pixels: each product of
+/// `coverage_xy`'s doubled area is below 2^62.6, and the area itself (at most the box's)
+/// too. One that reaches a target lies within 1e7 + 16,384 pixels of it, which bounds the
+/// edge functions' constants the same way (`edge_functions`).
+pub(crate) const MAX_VIEWPORT: f64 = 1.0e7;
 
 /// `snap`'s rounding constant, 1.5·2^52: adding and removing it rounds a value below 2^51 in
 /// magnitude to an integer, half to even (the lane setup rounds with it too).
@@ -206,7 +215,9 @@ pub fn coverage<const V: usize>(
 
 /// `coverage` from the snapped coordinates alone (what it reads of the vertices;
 /// `setup_geometry` has them at hand). The lane setup, setup_lanes.rs, makes the same
-/// decisions in lanes.
+/// decisions in lanes. The coordinates' differences must be at most 1e7·256 sub-pixels, as a
+/// draw's are (`MAX_VIEWPORT`): the doubled area is exact i64 arithmetic, and far past that
+/// its products overflow (a panic in a build with overflow checks).
 #[inline(always)]
 pub fn coverage_xy(v: [[i64; 2]; 3], cull: CullFace, front_face: FrontFace, clamp: [i64; 4]) -> Option<Coverage> {
     let a2 = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]);
@@ -1529,7 +1540,10 @@ mod tests {
         let (mut kept, mut wide) = (0, 0);
         for case in 0..20_000 {
             let vert = |x: i64, y: i64, z: f64| WinVert::<2> { x, y, z, inv_w: 1.0 / (1.0 + z), var_w: [z, -z] };
-            let far = [1i64 << 8, 1 << 20, 1 << 31, 1 << 33][case % 4];
+            // Spreads up to the widest a draw can give (`MAX_VIEWPORT`: coordinates of one
+            // triangle differ by at most 1e7·256 sub-pixels), and past i32 (case 2).
+            let far = [1i64 << 8, 1 << 20, 1 << 29, 1 << 30][case % 4];
+            assert!((2 * far) as f64 <= MAX_VIEWPORT * SUB as f64);
             // Half the cases clipped to the largest target (around its centre where the
             // triangle is small), half not clipped at all (their boxes reach past it).
             let in_target = case % 8 < 4;
