@@ -597,10 +597,38 @@ impl<const V: usize> Assembled<'_, V> {
         self.records.push_line(l, self.entries);
     }
 
-    /// Appends a finished triangle record (the lanes' setup) and its list entry.
+    /// Appends the drawn triangles of a four set up in lanes (`setup_lanes::setup4`), in
+    /// order, with their list entries. Over kept slots, in code compiled for AVX2
+    /// (`avx2`), the lanes are written by transposing them (`setup_lanes::write_kept`);
+    /// otherwise each record is made and pushed on its own (`push_record`): the same bytes of
+    /// what the tiles read.
     #[inline(always)]
-    fn push_record(&mut self, r: TriRecord<V>) {
-        self.records.push_record(r, self.planes, self.entries);
+    fn push_fours(&mut self, f: &setup_lanes::Fours<V>, avx2: bool) {
+        let rec = &mut *self.records;
+        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        if avx2 {
+            let n = f.live.iter().filter(|&&l| l).count();
+            if rec.ntris + n <= rec.tris.len() {
+                let mut i = rec.ntris;
+                for l in 0..4 {
+                    if f.live[l] {
+                        self.entries.push((RECORD | i as u32, f.bbox_of(l)));
+                        i += 1;
+                    }
+                }
+                // SAFETY: `avx2` is true only in code compiled for AVX2, which runs only where
+                // the CPU has it (raster::isa); one slot for each live lane.
+                unsafe { setup_lanes::write_kept(f, &mut rec.tris[rec.ntris..i], self.planes) };
+                rec.ntris = i;
+                return;
+            }
+        }
+        let _ = avx2;
+        for l in 0..4 {
+            if f.live[l] {
+                rec.push_record(f.record(l), self.planes, self.entries);
+            }
+        }
     }
 }
 

@@ -73,10 +73,10 @@ fn min_sel(x: f64, y: f64) -> f64 {
     if x < y { x } else { y }
 }
 
-/// The four triangles `o` (each its three shaded vertices, in submission order) set up: each
-/// drawn one's record handed to `push`, in order. Returns false, having pushed nothing, when
-/// one of them is not a case the lanes take (see the module comment); the caller then sets
-/// them up one by one. A triangle dropped here (w ≤ 0 or a window coordinate past the limit,
+/// The four triangles `o` (each its three shaded vertices, in submission order) set up:
+/// the drawn ones' values in lanes handed to `sink` (once, when one is drawn). Returns false,
+/// having handed nothing, when one of them is not a case the lanes take (see the module
+/// comment); the caller then sets them up one by one. A triangle dropped here (w ≤ 0 or a window coordinate past the limit,
 /// culled, or empty in `clamp`) is dropped by the one-triangle path too. `AVX2`: the copy
 /// compiled for AVX2 (it picks the canonical vertices by bitwise masks, the baseline by
 /// gathering; the same bits).
@@ -89,7 +89,7 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     clamp: [i64; 4],
     flat_mask: u64,
     read: u64,
-    mut push: impl FnMut(TriRecord<V>),
+    sink: &mut impl FourSink<V>,
 ) -> bool {
     // Window positions, vertex j of triangle l at [j][l] (`to_window`'s values), in
     // submission order, snapped (`snap`'s rounding, kept as the f64 integer it makes); the
@@ -238,7 +238,6 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     let zp = plane(pick(&zw, 0), pick(&zw, 1), pick(&zw, 2));
     let w = [pick(&iw, 0), pick(&iw, 1), pick(&iw, 2)];
     let wp = plane(w[0], w[1], w[2]);
-    let at = |p: &[L; 3], l: usize| Plane { c: p[0][l], dx: p[1][l], dy: p[2][l] };
     // The varyings' planes, each varying's four triangles in lanes (`PlaneSource::fill`'s
     // operations per lane: f/w at the canonical vertices, then `plane_of`'s in its order).
     // A varying the fragment shader does not read has no plane.
@@ -261,17 +260,156 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         }
     }
     let (cxi, cyi) = ([int(&cx[0]), int(&cx[1]), int(&cx[2])], [int(&cy[0]), int(&cy[1]), int(&cy[2])]);
-    for l in 0..4 {
-        if !live[l] {
-            continue;
-        }
-        // (An unread varying's plane is zero, as `Plane::default()`.)
-        let var_w = std::array::from_fn(|k| at(&var[k], l));
-        let xy = |k: usize| [cxi[k][l], cyi[k][l]];
-        let bbox = [bx0[l], by0[l], bx1[l], by1[l]];
-        push(TriRecord::new([xy(0), xy(1), xy(2)], bbox, front[l], at(&zp, l), at(&wp, l), var_w));
-    }
+    let xy = [cxi[0], cyi[0], cxi[1], cyi[1], cxi[2], cyi[2]];
+    // (Handed by reference to a sink rather than returned: moved out of `setup4`, the
+    // baseline's copy copied it, 700 bytes, by a call to memcpy.)
+    sink.take(&Fours { live, xy, bbox: [bx0, by0, bx1, by1], front, z: zp, w: wp, var });
     true
+}
+
+/// Where `setup4` hands its lanes.
+pub(crate) trait FourSink<const V: usize> {
+    fn take(&mut self, f: &Fours<V>);
+}
+
+/// Assembly's sink: the records and list entries (`Assembled::push_fours`), written by the
+/// AVX2 form (`write_kept`) in the copy compiled for it.
+struct Pushed<'a, 'b, const V: usize> {
+    out: &'a mut Assembled<'b, V>,
+    avx2: bool,
+}
+
+impl<const V: usize> FourSink<V> for Pushed<'_, '_, V> {
+    #[inline(always)]
+    fn take(&mut self, f: &Fours<V>) {
+        self.out.push_fours(f, self.avx2);
+    }
+}
+
+/// Four triangles set up in lanes (`setup4`): lane l of every array is triangle l's, and the
+/// drawn ones (`live`) are pushed in lane order. (An unread varying's plane is zero, as
+/// `Plane::default()`.)
+#[derive(Clone, Copy)]
+#[repr(C)]
+pub(crate) struct Fours<const V: usize> {
+    pub live: [bool; 4],
+    /// The canonical vertices' snapped coordinates: x0, y0, x1, y1, x2, y2.
+    pub xy: [[i32; 4]; 6],
+    /// The pixel box: x0, y0, x1, y1.
+    pub bbox: [[i32; 4]; 4],
+    pub front: [bool; 4],
+    /// The z and 1/w planes and the varyings', each as c, dx, dy: in this order (`repr(C)`,
+    /// no padding between), a record's f64 values from byte 32 on.
+    pub z: [L; 3],
+    pub w: [L; 3],
+    pub var: [[L; 3]; V],
+}
+
+impl<const V: usize> Fours<V> {
+    /// Lane l's box.
+    #[inline(always)]
+    pub fn bbox_of(&self, l: usize) -> [i32; 4] {
+        self.bbox.map(|b| b[l])
+    }
+
+    /// Lane l's record.
+    #[inline(always)]
+    pub fn record(&self, l: usize) -> TriRecord<V> {
+        let at = |p: &[L; 3]| Plane { c: p[0][l], dx: p[1][l], dy: p[2][l] };
+        let xy = |k: usize| [self.xy[2 * k][l], self.xy[2 * k + 1][l]];
+        let var_w = std::array::from_fn(|k| at(&self.var[k]));
+        TriRecord::new([xy(0), xy(1), xy(2)], self.bbox_of(l), self.front[l], at(&self.z), at(&self.w), var_w)
+    }
+
+    /// The drawn lanes' records, in lane order.
+    #[cfg(test)]
+    pub fn records(&self) -> Vec<TriRecord<V>> {
+        (0..4).filter(|&l| self.live[l]).map(|l| self.record(l)).collect()
+    }
+}
+
+/// The live lanes of `f` written over the kept records `slots` (one each, in lane order), as
+/// `TriRecord::set_from` of `f.record(l)` writes them with `planes` planes, by transposing the
+/// lanes in registers: each record's header (32 bytes) and its values from byte 32 on
+/// (`Fours`' planes, four f64 a store) instead of one value at a time through the stack
+/// (`record`). The last store may run up to 24 bytes past the `planes`-th plane, into the
+/// next plane's, which the tiles do not read (`TriRecord::bytes_read`), and never into
+/// another cache line or past the record (checked below).
+///
+/// # Safety
+/// The CPU has AVX2, and `slots` holds exactly as many records as `f` has live lanes.
+#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn write_kept<const V: usize>(f: &Fours<V>, slots: &mut [TriRecord<V>], planes: usize) {
+    use std::arch::x86_64::*;
+    debug_assert_eq!(slots.len(), f.live.iter().filter(|&&l| l).count());
+    debug_assert!(planes <= V);
+    // Where each lane's record goes: the next slot, or (a lane not drawn) a scratch record.
+    let mut scratch = std::mem::MaybeUninit::<TriRecord<V>>::uninit();
+    let base = slots.as_mut_ptr() as *mut u8;
+    let mut dst = [scratch.as_mut_ptr() as *mut u8; 4];
+    let mut k = 0;
+    for l in 0..4 {
+        if f.live[l] {
+            dst[l] = base.wrapping_add(k * std::mem::size_of::<TriRecord<V>>());
+            k += 1;
+        }
+    }
+    // The header: eight i32 columns (the coordinates, then the box as `TriRecord`'s u16s
+    // two to an i32), two 4 × 4 transposes.
+    let b = &f.bbox;
+    let lo: [i32; 4] = std::array::from_fn(|l| (b[0][l] | (f.front[l] as i32) << 15) | b[1][l] << 16);
+    let hi: [i32; 4] = std::array::from_fn(|l| b[2][l] | b[3][l] << 16);
+    let col = |c: &[i32; 4]| unsafe { _mm_loadu_si128(c.as_ptr() as *const __m128i) };
+    let t4 = |c: [__m128i; 4]| {
+        let (t0, t1) = (_mm_unpacklo_epi32(c[0], c[1]), _mm_unpacklo_epi32(c[2], c[3]));
+        let (t2, t3) = (_mm_unpackhi_epi32(c[0], c[1]), _mm_unpackhi_epi32(c[2], c[3]));
+        [_mm_unpacklo_epi64(t0, t1), _mm_unpackhi_epi64(t0, t1), _mm_unpacklo_epi64(t2, t3), _mm_unpackhi_epi64(t2, t3)]
+    };
+    let h0 = t4([col(&f.xy[0]), col(&f.xy[1]), col(&f.xy[2]), col(&f.xy[3])]);
+    let h1 = t4([col(&f.xy[4]), col(&f.xy[5]), col(&lo), col(&hi)]);
+    for l in 0..4 {
+        // SAFETY: dst[l] is a record's start (a slot or the scratch), 64-byte aligned.
+        unsafe {
+            _mm_store_si128(dst[l] as *mut __m128i, h0[l]);
+            _mm_store_si128(dst[l].add(16) as *mut __m128i, h1[l]);
+        }
+    }
+    // The planes: `6 + 3·planes` f64 columns from `f.z` on, four at a time.
+    let n = 6 + 3 * planes;
+    let cols = &f.z as *const L;
+    const { assert!(std::mem::offset_of!(Fours<V>, w) == std::mem::offset_of!(Fours<V>, z) + 3 * 32) };
+    const { assert!(std::mem::offset_of!(Fours<V>, var) == std::mem::offset_of!(Fours<V>, w) + 3 * 32) };
+    const { assert!(std::mem::offset_of!(TriRecord<V>, z) == 32) };
+    // The last store's end, 32 + 8n rounded up to 32 bytes, stays inside the record.
+    const { assert!(32 + 8 * (6 + 3 * V).div_ceil(4) * 4 <= std::mem::size_of::<TriRecord<V>>()) };
+    let load = |i: usize| {
+        if i < n {
+            // SAFETY: column i < 6 + 3V of `f`'s z, w and var, contiguous (asserted above).
+            unsafe { _mm256_loadu_pd(cols.add(i) as *const f64) }
+        } else {
+            _mm256_setzero_pd()
+        }
+    };
+    for g in 0..(6 + 3 * V).div_ceil(4) {
+        if 4 * g >= n {
+            break;
+        }
+        let (a, b, c, d) = (load(4 * g), load(4 * g + 1), load(4 * g + 2), load(4 * g + 3));
+        let (t0, t1) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+        let (t2, t3) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+        let r = [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ];
+        for l in 0..4 {
+            // SAFETY: inside the record (asserted above), 32-byte aligned.
+            unsafe { _mm256_store_pd(dst[l].add(32 + 32 * g) as *mut f64, r[l]) };
+        }
+    }
 }
 
 /// Assembly of the triangles `idx` (three indices each; `idx.len()` a multiple of 12), the
@@ -359,11 +497,11 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
         // (`setup4`'s picks chosen here, by the flag the two compiled copies pass: carried as
         // a const parameter through this function instead, the AVX2 copy's code came out
         // 1.4 % longer — LLVM's partitioning, not the code — docs/raster.md, session 17.)
-        let push = |r| out.push_record(r);
+        let sink = &mut Pushed { out: &mut *out, avx2 };
         let taken = if avx2 {
-            setup4::<V, true>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, push)
+            setup4::<V, true>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, sink)
         } else {
-            setup4::<V, false>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, push)
+            setup4::<V, false>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, sink)
         };
         if taken {
             continue;
@@ -416,6 +554,62 @@ mod tests {
             v.extend([p.c.to_bits(), p.dx.to_bits(), p.dy.to_bits()]);
         }
         v
+    }
+
+    /// The records handed over, each four also written over kept slots (`written_over_kept`).
+    struct Collect {
+        records: Vec<TriRecord<4>>,
+        read: u64,
+        case: usize,
+    }
+
+    impl FourSink<4> for Collect {
+        fn take(&mut self, f: &Fours<4>) {
+            let r = f.records();
+            assert!(!r.is_empty(), "case {}: handed over, no lane drawn", self.case);
+            written_over_kept(f, self.read, self.case);
+            self.records.extend(r);
+        }
+    }
+
+    /// `write_kept` over kept slots (filled with a pattern) gives what `set_from` of each
+    /// live lane's record gives: the same bytes up to the planes read, and below a record's
+    /// last line read nothing but the next plane touched.
+    fn written_over_kept<const V: usize>(f: &Fours<V>, read: u64, case: usize) {
+        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let planes = TriRecord::<V>::planes_read(read);
+            let want: Vec<TriRecord<V>> = f.records();
+            let kept = |i: usize| {
+                let p = Plane { c: -(i as f64), dx: f64::NAN, dy: 1e300 };
+                TriRecord::new([[i as i32, 7], [-9, 3], [1, 1 << 30]], [1, 2, 3, 4], true, p, p, [p; V])
+            };
+            let mut by_set = Vec::new();
+            for (i, r) in want.iter().enumerate() {
+                let mut slot = kept(i);
+                slot.set_from(r, planes);
+                by_set.push(slot);
+            }
+            let mut by_lanes: Vec<TriRecord<V>> = (0..want.len()).map(kept).collect();
+            // SAFETY: AVX2 was detected, and there is one slot for each live lane.
+            unsafe { write_kept(f, &mut by_lanes, planes) };
+            // The record's bytes up to its last plane (the padding after it is not data).
+            let data = TriRecord::<V>::PLANES_AT + V * std::mem::size_of::<Plane>();
+            let bytes = |r: &TriRecord<V>| -> Vec<u8> {
+                // SAFETY: the first `data` bytes of a record are its fields, with no padding
+                // between them (`repr(C)`: i32s, u16s, then f64s from byte 32).
+                unsafe { std::slice::from_raw_parts(r as *const _ as *const u8, data) }.to_vec()
+            };
+            let end = TriRecord::<V>::bytes_read(read);
+            for (a, b) in by_lanes.iter().zip(&by_set) {
+                let (a, b) = (bytes(a), bytes(b));
+                assert_eq!(a[..end], b[..end], "case {case}: the bytes read");
+                // Past them, at most the rest of a 32-byte store, and never another line.
+                let stored = end.next_multiple_of(32);
+                assert!(stored <= end.next_multiple_of(64), "case {case}");
+                assert_eq!(a[stored.min(data)..], b[stored.min(data)..], "case {case}: past the last store");
+            }
+        }
     }
 
     /// Every lane's record is the one-triangle path's, bit for bit, over random small, large,
@@ -500,17 +694,19 @@ mod tests {
                 })
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
-            let mut got = Vec::new();
-            let ok = setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, read, |r| got.push(r));
+            let mut got = Collect { records: Vec::new(), read, case };
+            let ok = setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, read, &mut got);
+            let got = got.records;
             // The baseline's gathered picks give the same records.
-            let mut gathered = Vec::new();
-            assert_eq!(setup4::<4, false>(&o, &vp, cull, ff, clamp, flat, read, |r| gathered.push(r)), ok);
+            let mut gathered = Collect { records: Vec::new(), read, case };
+            assert_eq!(setup4::<4, false>(&o, &vp, cull, ff, clamp, flat, read, &mut gathered), ok);
+            let gathered = gathered.records;
             assert_eq!(gathered.len(), got.len(), "case {case}: records");
             for (g, a) in gathered.iter().zip(&got) {
                 assert_eq!(bits(g, read), bits(a, read), "case {case}");
             }
             if !ok {
-                assert!(got.is_empty(), "case {case}: refused after pushing");
+                assert!(got.is_empty(), "case {case}: refused after handing lanes over");
                 refused += 1;
                 huge_refused += huge as usize;
                 giant_refused += giant as usize;
