@@ -17,8 +17,9 @@
 //! baseline): the benchmark's (a) went from 111 to 68 M instructions of assembly and binning a
 //! draw; with the integer decisions in lanes as well (they were setup's functions per lane,
 //! and the canonical vertices were gathered through each lane's index), the whole draw went
-//! from 166.7 to 149.4 M instructions (session 16). What remains is mostly the records' stores,
-//! lane by lane.
+//! from 166.7 to 149.4 M instructions (session 16). The records' stores were then a third of
+//! it, lane by lane through the stack; on AVX2 they are transposes of the lanes, four values
+//! a store (`write_kept`, session 19).
 //!
 //! Anything else — a vertex outside a plane or not finite, a vertex beyond ±2^17 pixels — and
 //! the caller sets the four up one at a time, in order: the lanes only ever take the cases
