@@ -11,25 +11,25 @@
 //! not used here: they pick the other operand of a NaN, and may return either zero for ±0.)
 //!
 //! The portable form is built and tested on x86-64 too (`.ci/run` does):
-//! `RUSTFLAGS="--cfg prtref_portable_lanes" cargo test --release --lib -- lanes hybrid`.
+//! `cargo test --release --lib --features portable-lanes -- lanes hybrid`.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
 
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 use std::arch::x86_64::*;
 
 /// Four f32 lanes.
 #[derive(Clone, Copy)]
 pub struct F4(
-    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))] __m128,
-    #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))] [f32; 4],
+    #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))] __m128,
+    #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))] [f32; 4],
 );
 
 /// Four lane conditions (the result of a comparison).
 #[derive(Clone, Copy)]
 pub struct M4(
-    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))] __m128,
-    #[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))] [bool; 4],
+    #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))] __m128,
+    #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))] [bool; 4],
 );
 
 impl std::fmt::Debug for F4 {
@@ -47,7 +47,7 @@ impl std::fmt::Debug for M4 {
 
 // SAFETY (every `unsafe` block below): SSE and SSE2 are in the x86-64 baseline, and the
 // intrinsics used work on registers, or load/store exactly the four f32 of a [f32; 4].
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 mod imp {
     use super::*;
 
@@ -127,7 +127,7 @@ mod imp {
     }
 }
 
-#[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
+#[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))]
 mod imp {
     use super::*;
 

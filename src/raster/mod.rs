@@ -605,7 +605,7 @@ impl<const V: usize> Assembled<'_, V> {
     #[inline(always)]
     fn push_fours(&mut self, f: &setup_lanes::Fours<V>, avx2: bool) {
         let rec = &mut *self.records;
-        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if avx2 {
             let n = f.live.iter().filter(|&&l| l).count();
             if rec.ntris + n <= rec.tris.len() {

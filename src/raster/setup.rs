@@ -487,7 +487,7 @@ impl<const V: usize> TriRecord<V> {
     fn block_rows<const AVX2: bool>(&self, px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
         // The same integers in lanes: the three edges' set-up at once (the scalar form below
         // is ~120 instructions an entry, most of them moves between registers and the stack).
-        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
@@ -523,7 +523,7 @@ impl<const V: usize> TriRecord<V> {
 #[inline(always)]
 fn rows_for<const AVX2: bool>(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
     // (The portable lanes' build has no AVX2 form.)
-    #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+    #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
     if AVX2 {
         // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
         // CPU has it (raster::isa).
@@ -929,8 +929,8 @@ impl TriGeom {
 
 /// Bit c: column c's centre is covered — all three edge values ≥ 0, that is, their OR has no
 /// sign bit. (SSE2 on x86-64; the portable form elsewhere, and on x86-64 too under
-/// `--cfg prtref_portable_lanes`, which CI tests.)
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+/// the `portable-lanes` feature, which CI tests.)
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[inline(always)]
 fn covered(e: &EdgeLanes) -> u32 {
     use std::arch::x86_64::*;
@@ -949,7 +949,7 @@ fn covered(e: &EdgeLanes) -> u32 {
 /// k[i] + c·sx[i] (a multiply-low of values whose product is below 2^31, checked by the
 /// caller, so exact), each next row dk[i] more; row r's mask (byte r) has bit c set iff no
 /// edge is negative there, within `window`.
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
@@ -967,7 +967,7 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
 /// coordinate, wrapping, read as u32), the same bias, edge values and steps as the scalar
 /// form, each a lane of three (vertex i and vertex i + 1 side by side), then
 /// `rows_avx2_lanes`. (`block_masks_are_the_coverage` checks it against the scalar form.)
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
@@ -1011,7 +1011,7 @@ unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u6
 
 /// `rows_avx2`'s rows from the edges' first row `e` (lane c: column c) and their steps a
 /// row `d`.
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn rows_avx2_lanes(
@@ -1051,7 +1051,7 @@ unsafe fn rows_avx2_lanes(
     bits & row_window & wanted
 }
 
-#[cfg(any(not(target_arch = "x86_64"), prtref_portable_lanes))]
+#[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))]
 #[inline(always)]
 fn covered(e: &EdgeLanes) -> u32 {
     let mut bits = 0u32;

@@ -77,8 +77,9 @@ fn min_sel(x: f64, y: f64) -> f64 {
 /// The four triangles `o` (each its three shaded vertices, in submission order) set up:
 /// the drawn ones' values in lanes handed to `sink` (once, when one is drawn). Returns false,
 /// having handed nothing, when one of them is not a case the lanes take (see the module
-/// comment); the caller then sets them up one by one. A triangle dropped here (w ≤ 0 or a window coordinate past the limit,
-/// culled, or empty in `clamp`) is dropped by the one-triangle path too. `AVX2`: the copy
+/// comment); the caller then sets them up one by one. A triangle dropped here (w ≤ 0 or a
+/// window coordinate past the limit, culled, or empty in `clamp`) is dropped by the
+/// one-triangle path too. `AVX2`: the copy
 /// compiled for AVX2 (it picks the canonical vertices by bitwise masks, the baseline by
 /// gathering; the same bits).
 #[inline(always)]
@@ -333,13 +334,14 @@ impl<const V: usize> Fours<V> {
 /// `TriRecord::set_from` of `f.record(l)` writes them with `planes` planes, by transposing the
 /// lanes in registers: each record's header (32 bytes) and its values from byte 32 on
 /// (`Fours`' planes, four f64 a store) instead of one value at a time through the stack
-/// (`record`). The last store may run up to 24 bytes past the `planes`-th plane, into the
-/// next plane's, which the tiles do not read (`TriRecord::bytes_read`), and never into
-/// another cache line or past the record (checked below).
+/// (`record`). The last store may run up to 24 bytes past the first `planes` planes, into the
+/// next plane, which the tiles do not read (`TriRecord::bytes_read`): never into another
+/// cache line (a store of 32 bytes at a multiple of 32), nor past the record (asserted
+/// below).
 ///
 /// # Safety
 /// The CPU has AVX2, and `slots` holds exactly as many records as `f` has live lanes.
-#[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(crate) unsafe fn write_kept<const V: usize>(f: &Fours<V>, slots: &mut [TriRecord<V>], planes: usize) {
@@ -574,10 +576,13 @@ mod tests {
     }
 
     /// `write_kept` over kept slots (filled with a pattern) gives what `set_from` of each
-    /// live lane's record gives: the same bytes up to the planes read, and below a record's
-    /// last line read nothing but the next plane touched.
+    /// live lane's record gives: the same bytes up to the planes read, and past them the same
+    /// bytes but for what the last 32-byte store covers.
     fn written_over_kept<const V: usize>(f: &Fours<V>, read: u64, case: usize) {
-        #[cfg(all(target_arch = "x86_64", not(prtref_portable_lanes)))]
+        // (The portable build has no `write_kept`; a CPU without AVX2 skips it.)
+        #[cfg(not(all(target_arch = "x86_64", not(feature = "portable-lanes"))))]
+        let _ = (f, read, case);
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if std::arch::is_x86_feature_detected!("avx2") {
             let planes = TriRecord::<V>::planes_read(read);
             let want: Vec<TriRecord<V>> = f.records();
@@ -605,9 +610,8 @@ mod tests {
             for (a, b) in by_lanes.iter().zip(&by_set) {
                 let (a, b) = (bytes(a), bytes(b));
                 assert_eq!(a[..end], b[..end], "case {case}: the bytes read");
-                // Past them, at most the rest of a 32-byte store, and never another line.
+                // Past them, at most the rest of the last 32-byte store differs.
                 let stored = end.next_multiple_of(32);
-                assert!(stored <= end.next_multiple_of(64), "case {case}");
                 assert_eq!(a[stored.min(data)..], b[stored.min(data)..], "case {case}: past the last store");
             }
         }
