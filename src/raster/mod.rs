@@ -454,6 +454,32 @@ impl<const V: usize> Records<V> {
         self.ntris = i + 1;
     }
 
+    /// The drawn triangles of a four set up in lanes, and their list entries, written over
+    /// kept slots by `setup_lanes::write_kept` (what `push_record` of each gives the tiles).
+    /// False, having written nothing, when there are not enough kept slots.
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+    #[inline(always)]
+    unsafe fn write_kept_fours(&mut self, f: &setup_lanes::Fours<V>, planes: usize, entries: &mut Vec<Binned>) -> bool {
+        let n = f.live.iter().filter(|&&l| l).count();
+        if self.ntris + n > self.tris.len() {
+            return false;
+        }
+        let mut i = self.ntris;
+        for l in 0..4 {
+            if f.live[l] {
+                entries.push((RECORD | i as u32, f.bbox_of(l)));
+                i += 1;
+            }
+        }
+        // SAFETY: the caller's CPU has AVX2; one slot for each live lane.
+        unsafe { setup_lanes::write_kept(f, &mut self.tris[self.ntris..i], planes) };
+        self.ntris = i;
+        true
+    }
+
     /// Room for `n` more triangle records.
     fn reserve_tris(&mut self, n: usize) {
         let free = self.tris.len() - self.ntris;
@@ -606,22 +632,10 @@ impl<const V: usize> Assembled<'_, V> {
     fn push_fours(&mut self, f: &setup_lanes::Fours<V>, avx2: bool) {
         let rec = &mut *self.records;
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-        if avx2 {
-            let n = f.live.iter().filter(|&&l| l).count();
-            if rec.ntris + n <= rec.tris.len() {
-                let mut i = rec.ntris;
-                for l in 0..4 {
-                    if f.live[l] {
-                        self.entries.push((RECORD | i as u32, f.bbox_of(l)));
-                        i += 1;
-                    }
-                }
-                // SAFETY: `avx2` is true only in code compiled for AVX2, which runs only where
-                // the CPU has it (raster::isa); one slot for each live lane.
-                unsafe { setup_lanes::write_kept(f, &mut rec.tris[rec.ntris..i], self.planes) };
-                rec.ntris = i;
-                return;
-            }
+        // SAFETY: `avx2` is true only in code compiled for AVX2, which runs only where the CPU
+        // has it (raster::isa).
+        if avx2 && unsafe { rec.write_kept_fours(f, self.planes, self.entries) } {
+            return;
         }
         let _ = avx2;
         for l in 0..4 {
