@@ -299,7 +299,7 @@ mod pool {
 
 /// A chunk of primitives with its per-tile lists in CSR form. A list entry is either a set-up
 /// record (`RECORD` | its kind | its index in `records`) or a triangle of the draw set up in
-/// the tile itself (its number in the index list: see `Binned`).
+/// the tile itself (its number in the index list: see `SETUP_IN_TILE_MAX_TILES`).
 struct Batch<const V: usize> {
     records: Records<V>,
     non_finite: usize,
@@ -329,41 +329,91 @@ const KIND: u32 = RECORD | LINE | WIDE;
 /// by the tile. Larger triangles, which a record would serve many times, keep one.
 const SETUP_IN_TILE_MAX_TILES: i64 = 4;
 
-/// What assembly hands to binning, in submission order: the list entry and its pixel box.
-type Binned = (u32, [i32; 4]);
+/// A chunk's list entries as assembly makes them, in submission order, each counted in its
+/// tiles' lists as it is pushed (its box is then in registers; a counting pass over the boxes
+/// afterwards read them back, ~78 instructions a triangle for both passes), then filed by
+/// `bin`.
+struct Bins {
+    /// Each entry with its tile when it reaches only one (most of a mesh's), else `MANY`: its
+    /// box is then the next of `boxes`.
+    entries: Vec<(u32, u32)>,
+    boxes: Vec<[i32; 4]>,
+    /// counts[t + 1]: how many entries reach tile t (`bin` turns them into the offsets).
+    counts: Vec<u32>,
+    tx: usize,
+    ty: usize,
+}
 
-impl<const V: usize> Batch<V> {
-    fn tiles_of(b: [i64; 4], tx: usize, ty: usize) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
+/// A `Bins` entry that reaches more than one tile.
+const MANY: u32 = u32::MAX;
+
+impl Bins {
+    fn take(tx: usize, ty: usize, n: usize) -> Bins {
+        let mut counts = pool::take::<u32>();
+        counts.resize(tx * ty + 1, 0);
+        let mut entries = pool::take();
+        entries.reserve(n);
+        Bins { entries, boxes: pool::take(), counts, tx, ty }
+    }
+
+    #[inline(always)]
+    fn tiles_of(b: [i32; 4], tx: usize, ty: usize) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
         let tile = |c: i64| floor_div_pow2(c, TILE_BITS);
-        let (bx0, by0) = (tile(b[0]).max(0), tile(b[1]).max(0));
-        let (bx1, by1) = (tile(b[2] - 1).min(tx as i64 - 1), tile(b[3] - 1).min(ty as i64 - 1));
+        let (bx0, by0) = (tile(b[0] as i64).max(0), tile(b[1] as i64).max(0));
+        let (bx1, by1) = (tile(b[2] as i64 - 1).min(tx as i64 - 1), tile(b[3] as i64 - 1).min(ty as i64 - 1));
         (bx0..=bx1, by0..=by1)
     }
 
-    fn bin(records: Records<V>, entries: &[Binned], non_finite: usize, tx: usize, ty: usize) -> Batch<V> {
-        let mut offsets = pool::take::<u32>();
-        offsets.resize(tx * ty + 1, 0);
-        let wide = |b: [i32; 4]| b.map(|c| c as i64);
-        // Each entry's tile when it reaches only one (most of a mesh's), else MANY: the
-        // second pass then files it without finding its tiles again.
-        const MANY: u32 = u32::MAX;
-        let mut single = pool::take::<u32>();
-        single.reserve(entries.len());
-        for &(_, b) in entries {
-            let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
-            if xs.start() == xs.end() && ys.start() == ys.end() {
-                let t = *ys.start() as usize * tx + *xs.start() as usize;
-                offsets[t + 1] += 1;
-                single.push(t as u32);
-                continue;
-            }
-            single.push(MANY);
-            for y in ys {
-                for x in xs.clone() {
-                    offsets[y as usize * tx + x as usize + 1] += 1;
-                }
+    /// Appends list entry `e`, whose pixel box is `b`.
+    #[inline(always)]
+    fn push(&mut self, e: u32, b: [i32; 4]) {
+        let (tx, ty) = (self.tx, self.ty);
+        let (xs, ys) = Self::tiles_of(b, tx, ty);
+        let one = xs.start() == xs.end() && ys.start() == ys.end();
+        self.push_in(e, if one { (*ys.start() as usize * tx + *xs.start() as usize) as u32 } else { MANY }, || b);
+    }
+
+    /// `push` of an entry whose tile, or `MANY`, is known (`tiles4`); its box is asked for
+    /// only in the second case (read from the lanes for every entry, it cost ~12 instructions
+    /// an entry).
+    #[inline(always)]
+    fn push_in(&mut self, e: u32, t: u32, b: impl FnOnce() -> [i32; 4]) {
+        if t != MANY {
+            self.counts[t as usize + 1] += 1;
+            self.entries.push((e, t));
+            return;
+        }
+        let b = b();
+        self.entries.push((e, MANY));
+        self.boxes.push(b);
+        let (xs, ys) = Self::tiles_of(b, self.tx, self.ty);
+        for y in ys {
+            for x in xs.clone() {
+                self.counts[y as usize * self.tx + x as usize + 1] += 1;
             }
         }
+    }
+
+    /// The tile of each of four boxes (columns x0, y0, x1, y1 of lanes, as `Fours` holds
+    /// them) that reaches one, else `MANY`: `push`'s, in lanes, in i32. Every lane's box (a
+    /// dropped lane's too) is either the clamp rectangle's, within 0..=`target::MAX_SIZE`,
+    /// or a snapped coordinate shifted down to pixels, below 2^17 in magnitude, so c − 1 is
+    /// exact; a tile's number is computed only for a box of one tile, and is below tx·ty.
+    #[inline(always)]
+    fn tiles4(&self, b: &[[i32; 4]; 4]) -> [u32; 4] {
+        let (tx, ty) = (self.tx as i32, self.ty as i32);
+        std::array::from_fn(|l| {
+            debug_assert!(b.iter().all(|c| c[l].unsigned_abs() < 1 << 18));
+            let (x0, y0) = ((b[0][l] >> TILE_BITS).max(0), (b[1][l] >> TILE_BITS).max(0));
+            let x1 = ((b[2][l] - 1) >> TILE_BITS).min(tx - 1);
+            let y1 = ((b[3][l] - 1) >> TILE_BITS).min(ty - 1);
+            if x0 == x1 && y0 == y1 { (y0 * tx + x0) as u32 } else { MANY }
+        })
+    }
+
+    /// The chunk's per-tile lists (a counting sort: each list in submission order).
+    fn bin<const V: usize>(self, records: Records<V>, non_finite: usize) -> Batch<V> {
+        let Bins { entries, boxes, counts: mut offsets, tx, ty } = self;
         for t in 0..tx * ty {
             offsets[t + 1] += offsets[t];
         }
@@ -371,14 +421,16 @@ impl<const V: usize> Batch<V> {
         fill.extend_from_slice(&offsets);
         let mut list = pool::take::<u32>();
         list.resize(offsets[tx * ty] as usize, 0);
-        for (&(e, b), &one) in entries.iter().zip(&single) {
+        let mut boxes_in_order = boxes.iter();
+        for &(e, one) in &entries {
             if one != MANY {
                 let t = one as usize;
                 list[fill[t] as usize] = e;
                 fill[t] += 1;
                 continue;
             }
-            let (xs, ys) = Self::tiles_of(wide(b), tx, ty);
+            let b = *boxes_in_order.next().expect("a box for each entry of many tiles");
+            let (xs, ys) = Self::tiles_of(b, tx, ty);
             for y in ys {
                 for x in xs.clone() {
                     let t = y as usize * tx + x as usize;
@@ -387,11 +439,15 @@ impl<const V: usize> Batch<V> {
                 }
             }
         }
+        let binned = entries.len();
         pool::give(fill);
-        pool::give(single);
-        Batch { records, non_finite, binned: entries.len(), offsets, list }
+        pool::give(entries);
+        pool::give(boxes);
+        Batch { records, non_finite, binned, offsets, list }
     }
+}
 
+impl<const V: usize> Batch<V> {
     #[inline]
     fn tile_list(&self, t: usize) -> &[u32] {
         &self.list[self.offsets[t] as usize..self.offsets[t + 1] as usize]
@@ -432,21 +488,25 @@ impl<const V: usize> Records<V> {
 
     /// Appends a triangle's record and its list entry.
     #[inline(always)]
-    fn push_tri(&mut self, t: Tri<V>, entries: &mut Vec<Binned>) {
+    fn push_tri(&mut self, t: Tri<V>, bins: &mut Bins) {
         if let Some(r) = TriRecord::of(&t) {
-            self.push_record(r, V, entries);
+            self.push_record(r, V, None, bins);
         } else {
-            entries.push((RECORD | WIDE | self.wide.len() as u32, t.geom.bbox));
+            bins.push(RECORD | WIDE | self.wide.len() as u32, t.geom.bbox);
             self.wide.push(t);
         }
     }
 
     /// Appends a triangle record and its list entry: over a kept slot, its header and its
     /// first `planes` varyings' planes only (what the tiles read), or as a new element.
+    /// `tile` is its tile or `MANY` when known (`Bins::tiles4`), else None.
     #[inline(always)]
-    fn push_record(&mut self, r: TriRecord<V>, planes: usize, entries: &mut Vec<Binned>) {
+    fn push_record(&mut self, r: TriRecord<V>, planes: usize, tile: Option<u32>, bins: &mut Bins) {
         let i = self.ntris;
-        entries.push((RECORD | i as u32, r.bbox()));
+        match tile {
+            Some(t) => bins.push_in(RECORD | i as u32, t, || r.bbox()),
+            None => bins.push(RECORD | i as u32, r.bbox()),
+        }
         match self.tris.get_mut(i) {
             Some(slot) => slot.set_from(&r, planes),
             None => self.tris.push(r),
@@ -462,15 +522,16 @@ impl<const V: usize> Records<V> {
     /// The CPU has AVX2.
     #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
     #[inline(always)]
-    unsafe fn write_kept_fours(&mut self, f: &setup_lanes::Fours<V>, planes: usize, entries: &mut Vec<Binned>) -> bool {
+    unsafe fn write_kept_fours(&mut self, f: &setup_lanes::Fours<V>, planes: usize, bins: &mut Bins) -> bool {
         let n = f.live.iter().filter(|&&l| l).count();
         if self.ntris + n > self.tris.len() {
             return false;
         }
         let mut i = self.ntris;
+        let tiles = bins.tiles4(&f.bbox);
         for l in 0..4 {
             if f.live[l] {
-                entries.push((RECORD | i as u32, f.bbox_of(l)));
+                bins.push_in(RECORD | i as u32, tiles[l], || f.bbox_of(l));
                 i += 1;
             }
         }
@@ -487,9 +548,9 @@ impl<const V: usize> Records<V> {
     }
 
     /// Appends a line's record and its list entry.
-    fn push_line(&mut self, l: Line<V>, entries: &mut Vec<Binned>) {
+    fn push_line(&mut self, l: Line<V>, bins: &mut Bins) {
         let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
-        entries.push((RECORD | LINE | self.lines.len() as u32, l.bbox.map(small)));
+        bins.push(RECORD | LINE | self.lines.len() as u32, l.bbox.map(small));
         self.lines.push(l);
     }
 
@@ -608,7 +669,7 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
 /// Where assembly puts what it makes: records, and the list entries in submission order.
 struct Assembled<'a, const V: usize> {
     records: &'a mut Records<V>,
-    entries: &'a mut Vec<Binned>,
+    bins: &'a mut Bins,
     /// How many of a record's varyings' planes the tiles read (`TriRecord::planes_read`).
     planes: usize,
 }
@@ -616,11 +677,11 @@ struct Assembled<'a, const V: usize> {
 impl<const V: usize> Assembled<'_, V> {
     #[inline(always)]
     fn push_tri(&mut self, t: Tri<V>) {
-        self.records.push_tri(t, self.entries);
+        self.records.push_tri(t, self.bins);
     }
 
     fn push_line(&mut self, l: Line<V>) {
-        self.records.push_line(l, self.entries);
+        self.records.push_line(l, self.bins);
     }
 
     /// Appends the drawn triangles of a four set up in lanes (`setup_lanes::setup4`), in
@@ -634,13 +695,18 @@ impl<const V: usize> Assembled<'_, V> {
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         // SAFETY: `avx2` is true only in code compiled for AVX2, which runs only where the CPU
         // has it (raster::isa).
-        if avx2 && unsafe { rec.write_kept_fours(f, self.planes, self.entries) } {
+        if avx2 && unsafe { rec.write_kept_fours(f, self.planes, self.bins) } {
             return;
         }
-        let _ = avx2;
+        // The entries' tiles from the lanes in the baseline's copy; the AVX2 copy comes here
+        // only for a draw's first records (no kept slots yet), and bins their boxes one by
+        // one. Instructions a draw of (a), AVX2 / baseline: this 127.86 / 215.40 M; `tiles4`
+        // in both copies 128.98 / 215.22 (LLVM laid out the AVX2 copy's hot path otherwise);
+        // in neither 127.95 / 216.61.
+        let tiles = (!avx2).then(|| self.bins.tiles4(&f.bbox));
         for l in 0..4 {
             if f.live[l] {
-                rec.push_record(f.record(l), self.planes, self.entries);
+                rec.push_record(f.record(l), self.planes, tiles.map(|t| t[l]), self.bins);
             }
         }
     }
@@ -671,7 +737,7 @@ fn assemble_triangle<const V: usize>(
             let (Some(a), Some(b), Some(c)) = (&p[0].win, &p[1].win, &p[2].win) else { return true };
             let Some(cov) = setup::coverage([a, b, c], state.cull, state.front_face, clamp) else { return true };
             if tri_no < RECORD && tiles_reached(cov.bbox) <= SETUP_IN_TILE_MAX_TILES {
-                out.entries.push((tri_no, cov.bbox));
+                out.bins.push(tri_no, cov.bbox);
             } else if let Some(mut t) =
                 setup_triangle([a, b, c], state.cull, state.front_face, state.polygon_offset, clamp)
             {
@@ -877,8 +943,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     debug_assert!(record_bytes <= std::mem::size_of::<TriRecord<V>>());
     let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
         let mut records = Records::take();
-        let mut entries = pool::take();
-        entries.reserve(idx.len() / per);
+        let mut bins = Bins::take(tx, ty, idx.len() / per);
         if pre.is_none() && topology == Topology::Triangles && state.polygon_mode == state::PolygonMode::Fill {
             // Without prepared vertices every filled triangle drawn is a record, and a clipped
             // one can make several: room for an eighth more (a chunk of (a)'s 1,024 makes up
@@ -886,8 +951,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
             let n = idx.len() / per;
             records.reserve_tris(n + n / 8);
         }
-        let mut out =
-            Assembled { records: &mut records, entries: &mut entries, planes: TriRecord::<V>::planes_read(read) };
+        let mut out = Assembled { records: &mut records, bins: &mut bins, planes: TriRecord::<V>::planes_read(read) };
         let mut bad = 0;
         // Four at a time in lanes where they are the common case (setup_lanes.rs); a four
         // the lanes refuse, and the chunk's last few, go one by one below.
@@ -930,9 +994,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 bad += 1;
             }
         }
-        let batch = Batch::bin(records, &entries, bad, tx, ty);
-        pool::give(entries);
-        batch
+        bins.bin(records, bad)
     };
     let batches: Vec<Batch<V>> = if parallel && indices.len() > chunk {
         indices.par_chunks(chunk).enumerate().map(process).collect()
@@ -1076,4 +1138,65 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     }
     recycle(batches, outs, pre);
     Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_rng::XorShift;
+
+    /// Each tile's list holds exactly the entries whose box reaches it, in the order they
+    /// were pushed, whether pushed with their box (`Bins::push`) or with their tiles found
+    /// four at a time (`Bins::tiles4`, then `push_in`), with boxes of one tile and of many,
+    /// partly or wholly outside the target.
+    #[test]
+    fn bins_file_each_entry_in_its_tiles_in_order() {
+        let (tx, ty) = (5usize, 3usize);
+        let t = TILE as i32;
+        let mut rng = XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut many = 0;
+        for round in 0..300 {
+            let n = rng.below(41) as usize;
+            let boxes: Vec<[i32; 4]> = (0..n)
+                .map(|_| {
+                    let (x0, y0) = (rng.below(7 * 64) as i32 - 64, rng.below(5 * 64) as i32 - 64);
+                    let size = |rng: &mut XorShift| {
+                        [1 + rng.below(8), 1 + rng.below(70), 1 + rng.below(200)][rng.below(3) as usize] as i32
+                    };
+                    let (w, h) = (size(&mut rng), size(&mut rng));
+                    [x0, y0, x0 + w, y0 + h]
+                })
+                .collect();
+            let mut bins = Bins::take(tx, ty, n);
+            let in_lanes = round % 2 == 1;
+            for (k, four) in boxes.chunks(4).enumerate() {
+                if in_lanes {
+                    // Lanes past the end are dropped ones: their boxes are computed and unused.
+                    let col = |c: usize| std::array::from_fn(|l| four.get(l).map_or(0, |b| b[c]));
+                    let tiles = bins.tiles4(&[col(0), col(1), col(2), col(3)]);
+                    for (l, b) in four.iter().enumerate() {
+                        bins.push_in((4 * k + l) as u32, tiles[l], || *b);
+                    }
+                } else {
+                    for (l, b) in four.iter().enumerate() {
+                        bins.push((4 * k + l) as u32, *b);
+                    }
+                }
+            }
+            many += bins.boxes.len();
+            let batch = bins.bin(Records::<1>::take(), 0);
+            assert_eq!(batch.binned, n);
+            for y in 0..ty as i32 {
+                for x in 0..tx as i32 {
+                    let reaches =
+                        |b: &[i32; 4]| b[0] < t * (x + 1) && b[2] > t * x && b[1] < t * (y + 1) && b[3] > t * y;
+                    let want: Vec<u32> = (0..n as u32).filter(|&e| reaches(&boxes[e as usize])).collect();
+                    let tile = y as usize * tx + x as usize;
+                    assert_eq!(batch.tile_list(tile), &want[..], "round {round}, tile ({x}, {y}), lanes {in_lanes}");
+                }
+            }
+            batch.records.give();
+        }
+        assert!(many > 1000, "boxes of many tiles were tested ({many})");
+    }
 }
