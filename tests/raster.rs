@@ -532,6 +532,13 @@ fn bad_indices_are_errors() {
     let st = incr_state(4, 4);
     let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 3], Topology::Triangles, Exec::Serial).unwrap_err();
     assert_eq!(e, DrawError::IndexOutOfRange { position: 2, index: 3, vertices: 1 });
+    // The first bad index is named: one just past the last vertex, the largest u32.
+    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 0, 0, 1, u32::MAX], Topology::Triangles, Exec::Serial)
+        .unwrap_err();
+    assert_eq!(e, DrawError::IndexOutOfRange { position: 4, index: 1, vertices: 1 });
+    let e =
+        draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[u32::MAX, 0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
+    assert_eq!(e, DrawError::IndexOutOfRange { position: 0, index: u32::MAX, vertices: 1 });
     let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
     assert!(matches!(e, DrawError::IndexCount { .. }));
 }
