@@ -308,7 +308,7 @@ pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX
     let v = rec.xy[0];
     let tri =
         QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front() };
-    block_quads_for(tile, r, tri, &mut &rec.var_w, fs, masks, &Block::of(xb, yb, block), state);
+    block_quads_for::<V, FS, AVX2>(tile, r, tri, &mut &rec.var_w, fs, masks, &Block::of(xb, yb, block), state);
     true
 }
 
@@ -388,7 +388,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {
-            block_quads_for(tile, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
+            block_quads_for::<V, FS, AVX2>(tile, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
             return;
         }
         let Block { lower, upper, mut quads, .. } = blk;
@@ -564,7 +564,7 @@ pub(crate) fn block_quads_apply<const V: usize, FS: FragmentShader<V>>(tile: &Ti
 
 /// `block_quads` with the state's depth function and write mask (`block_quads_apply` holds).
 #[inline(always)]
-fn block_quads_for<const V: usize, FS: FragmentShader<V>>(
+fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     tile: &mut TileMut,
     r: &TileRect,
     tri: QuadSetup<'_>,
@@ -577,7 +577,7 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>>(
     let write = state.depth_write;
     macro_rules! quads {
         ($test:expr) => {
-            block_quads(tile, r, tri, planes, fs, masks, blk, write, $test)
+            block_quads::<V, FS, AVX2>(tile, r, tri, planes, fs, masks, blk, write, $test)
         };
     }
     use super::state::CompareFunc as F;
@@ -637,7 +637,7 @@ struct Block {
 /// the depth function as `test` (`CompareFunc::test4`'s for that function): what `shade_quad`
 /// does, quad for quad, without deciding the state again at each one.
 #[inline(always)]
-fn block_quads<const V: usize, FS: FragmentShader<V>>(
+fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     tile: &mut TileMut,
     r: &TileRect,
     tri: QuadSetup<'_>,
@@ -678,6 +678,9 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
     let rx0: [f64; 4] = std::array::from_fn(|l| blk.xb as f64 + lane_x[l] - ox);
     let ry0: [f64; 4] = std::array::from_fn(|l| blk.yb as f64 + lane_y[l] - oy);
     let block_at = r.local(blk.xb, blk.yb);
+    // The planes as values: read through the record's references, each was loaded again at
+    // every quad (the compiler could not tell that the tile's stores leave them unchanged).
+    let (z_plane, w_plane) = (*tri.z, *tri.inv_w);
     let mut quads = blk.quads;
     while quads != 0 {
         let b = quads.trailing_zeros();
@@ -692,7 +695,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
         let (fj, fk) = ((2 * j) as f64, (2 * k) as f64);
         let rx: &[f64; 4] = &std::array::from_fn(|l| rx0[l] + fj);
         let ry: &[f64; 4] = &std::array::from_fn(|l| ry0[l] + fk);
-        let zp = tri.z.at4(rx, ry);
+        let zp = z_plane.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
         let at = block_at + 2 * k * TILE + 2 * j;
         debug_assert!(at == r.local(xq, yq) && at <= LAST_QUAD, "a covered quad lies in its tile");
@@ -710,7 +713,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
             q[TILE] = p[2];
             q[TILE + 1] = p[3];
         }
-        let inv_w = tri.inv_w.at4(rx, ry);
+        let inv_w = w_plane.at4(rx, ry);
         let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
         let ip = Interpolant::new(planes.get(), *rx, *ry, w, masks);
         let quad = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, ip);
@@ -724,6 +727,14 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
             // an alive pixel's channels (a select: every bit of either value is kept, NaNs too).
             for (at, bits, a, b) in [(0, alive & 3, c0, c1), (TILE, alive >> 2, c2, c3)] {
                 let m = &ROW_MASKS[bits as usize];
+                #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+                if AVX2 {
+                    let row: &mut [[f32; 4]; 2] = (&mut dst[at..at + 2]).try_into().expect("two pixels");
+                    // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only
+                    // where the CPU has it (raster::isa).
+                    unsafe { blend_row_avx2(row, a, b, m) };
+                    continue;
+                }
                 let new = [a, b].as_flattened().map_bits();
                 let old = dst[at..at + 2].as_flattened().map_bits();
                 let mut out = [0u32; 8];
@@ -743,6 +754,25 @@ fn block_quads<const V: usize, FS: FragmentShader<V>>(
                 }
             }
         }
+    }
+}
+
+/// `block_quads`' write of a row's two pixels, `a` and `b`, over `row`: each channel of the
+/// new colour where its mask (`ROW_MASKS`) is all ones, else the old, as one blend on the
+/// mask's sign bit (the same bits as the bitwise select: a mask is all ones or zero). The
+/// select's and, and-not and or came to ~4 instructions a shaded quad more.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn blend_row_avx2(row: &mut [[f32; 4]; 2], a: [f32; 4], b: [f32; 4], m: &[u32; 8]) {
+    use std::arch::x86_64::*;
+    let p = row.as_mut_ptr() as *mut f32;
+    // SAFETY: `a` and `b` are four f32 each, `row` eight and `m` eight u32, read and written
+    // unaligned.
+    unsafe {
+        let new = _mm256_set_m128(_mm_loadu_ps(b.as_ptr()), _mm_loadu_ps(a.as_ptr()));
+        let (old, mask) = (_mm256_loadu_ps(p), _mm256_loadu_ps(m.as_ptr() as *const f32));
+        _mm256_storeu_ps(p, _mm256_blendv_ps(old, new, mask));
     }
 }
 
