@@ -488,16 +488,11 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
 ) -> usize {
     let mut bad = 0;
     for (q, four) in idx.chunks_exact(12).enumerate() {
-        // (A loop into a filled array: `array::from_fn` here was a call, not inlined.)
-        let first = vs.shade(&vertices[four[0] as usize]);
-        let mut o = [[first; 3]; 4];
-        for t in 0..4 {
-            for j in 0..3 {
-                if t + j > 0 {
-                    o[t][j] = vs.shade(&vertices[four[3 * t + j] as usize]);
-                }
-            }
-        }
+        // (An array literal of the twelve calls, in order: `array::from_fn` here was a call,
+        // not inlined, and a loop into an array first filled with the first vertex's copies
+        // stored each slot twice.)
+        let sh = |k: usize| vs.shade(&vertices[four[k] as usize]);
+        let o = [[sh(0), sh(1), sh(2)], [sh(3), sh(4), sh(5)], [sh(6), sh(7), sh(8)], [sh(9), sh(10), sh(11)]];
         let st = state;
         // (`setup4`'s picks chosen here, by the flag the two compiled copies pass: carried as
         // a const parameter through this function instead, the AVX2 copy's code came out
