@@ -59,6 +59,26 @@ fn sel(m: &M, a: &L, b: &L) -> L {
     lanes(|l| f64::from_bits((a[l].to_bits() & m[l]) | (b[l].to_bits() & !m[l])))
 }
 
+/// `a[j]` where `m[j]` is set (exactly one of the three is, in every lane), as two blends on
+/// the masks' sign bits: the same bits as the bitwise picks (`setup4`'s `pick`), which took
+/// three ands and two ors.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pick_avx2(a: &[L; 3], m: &[M; 3]) -> L {
+    use std::arch::x86_64::*;
+    // SAFETY: each `L` and `M` is four 8-byte values, read unaligned; the result is stored
+    // into a local array of four f64.
+    unsafe {
+        let ld = |v: &L| _mm256_loadu_pd(v.as_ptr());
+        let lm = |v: &M| _mm256_loadu_pd(v.as_ptr() as *const f64);
+        let r = _mm256_blendv_pd(_mm256_blendv_pd(ld(&a[0]), ld(&a[1]), lm(&m[1])), ld(&a[2]), lm(&m[2]));
+        let mut out = [0.0; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), r);
+        out
+    }
+}
+
 /// A snapped coordinate of the lanes (an integer below 2^25 in magnitude) as i32.
 #[inline(always)]
 fn exact_i32(x: f64) -> i32 {
@@ -204,12 +224,20 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         ]
     };
     let vm = [vertex_masks(0), vertex_masks(1), vertex_masks(2)];
-    // Without AVX2 (SSE2 has no 64-bit integer compares), LLVM left the masks' bitwise picks
-    // scalar, three ands and two ors a value: there each lane's value is gathered by its
-    // vertex's number instead (the same value either way: exactly one of the masks is set).
+    // On AVX2 each value is two blends on the masks' signs (`pick_avx2`; the bitwise picks
+    // below, three ands and two ors a value, which the portable lanes keep, counted 120.12 M
+    // instructions a draw of (a) against 117.80). Without AVX2 (SSE2 has no 64-bit integer
+    // compares), LLVM left the bitwise picks scalar: there each lane's value is gathered by
+    // its vertex's number instead (the same value every way: exactly one of the masks is set).
     // (`m` is taken in each branch: taken once above the branch, the same code gave the AVX2
     // copy 1.4 % more instructions a draw, LLVM's choice.)
     let pick = |a: &[L; 3], k: usize| -> L {
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+        if AVX2 {
+            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+            // CPU has it (raster::isa).
+            return unsafe { pick_avx2(a, &vm[k]) };
+        }
         if AVX2 {
             let m = &vm[k];
             lanes(|l| {
