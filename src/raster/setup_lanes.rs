@@ -100,8 +100,8 @@ fn min_sel(x: f64, y: f64) -> f64 {
 /// comment); the caller then sets them up one by one. A triangle dropped here (w ≤ 0 or a
 /// window coordinate past the limit, culled, or empty in `clamp`) is dropped by the
 /// one-triangle path too. `AVX2`: the copy
-/// compiled for AVX2 (it picks the canonical vertices by bitwise masks, the baseline by
-/// gathering; the same bits).
+/// compiled for AVX2 (it picks the canonical vertices by blends on lane masks, the baseline
+/// by gathering; the same bits).
 #[inline(always)]
 pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     o: &[[VsOut<V>; 3]; 4],
