@@ -642,6 +642,15 @@ mod tests {
         }
     }
 
+    /// Whether `setup4`'s AVX2 copy may run in this test: everywhere in the portable form
+    /// (plain Rust), on x86-64 only where the CPU has AVX2 (`pick_avx2`'s blends).
+    fn avx2_copy_runs_here() -> bool {
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+        return std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(all(target_arch = "x86_64", not(feature = "portable-lanes"))))]
+        true
+    }
+
     /// Every lane's record is the one-triangle path's, bit for bit, over random small, large,
     /// degenerate, culled, off-screen and near-limit triangles in every cull mode, with every
     /// varying read or some (and the batches the lanes refuse are refused without a record
@@ -725,7 +734,11 @@ mod tests {
             };
             let o: [[VsOut<4>; 3]; 4] = std::array::from_fn(&mut tri);
             let mut got = Collect { records: Vec::new(), read, case };
-            let ok = setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, read, &mut got);
+            let ok = if avx2_copy_runs_here() {
+                setup4::<4, true>(&o, &vp, cull, ff, clamp, flat, read, &mut got)
+            } else {
+                setup4::<4, false>(&o, &vp, cull, ff, clamp, flat, read, &mut got)
+            };
             let got = got.records;
             // The baseline's gathered picks give the same records.
             let mut gathered = Collect { records: Vec::new(), read, case };
