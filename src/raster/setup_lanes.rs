@@ -645,10 +645,7 @@ mod tests {
     /// Whether `setup4`'s AVX2 copy may run in this test: everywhere in the portable form
     /// (plain Rust), on x86-64 only where the CPU has AVX2 (`pick_avx2`'s blends).
     fn avx2_copy_runs_here() -> bool {
-        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-        return std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(all(target_arch = "x86_64", not(feature = "portable-lanes"))))]
-        true
+        cfg!(any(not(target_arch = "x86_64"), feature = "portable-lanes")) || crate::raster::isa::Isa::avx2().is_some()
     }
 
     /// Every lane's record is the one-triangle path's, bit for bit, over random small, large,
