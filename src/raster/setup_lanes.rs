@@ -239,6 +239,7 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
             return unsafe { pick_avx2(a, &vm[k]) };
         }
         if AVX2 {
+            // (The portable lanes' copy: the bitwise picks.)
             let m = &vm[k];
             lanes(|l| {
                 let b = |j: usize| a[j][l].to_bits() & m[j][l];
