@@ -101,7 +101,7 @@ fn min_sel(x: f64, y: f64) -> f64 {
 /// window coordinate past the limit, culled, or empty in `clamp`) is dropped by the
 /// one-triangle path too. `AVX2`: the copy
 /// compiled for AVX2 (it picks the canonical vertices by blends on lane masks, the baseline
-/// by gathering; the same bits).
+/// by gathering; the same bits), true only where the CPU has AVX2.
 #[inline(always)]
 pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     o: &[[VsOut<V>; 3]; 4],
@@ -234,8 +234,8 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     let pick = |a: &[L; 3], k: usize| -> L {
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
-            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
-            // CPU has it (raster::isa).
+            // SAFETY: `AVX2` is true only where the CPU has AVX2: in the copy compiled for it,
+            // which raster::isa runs only there, and in the test, which asks `Isa::avx2`.
             return unsafe { pick_avx2(a, &vm[k]) };
         }
         if AVX2 {
