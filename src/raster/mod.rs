@@ -196,20 +196,32 @@ fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     for b in tl.batches {
         list.extend(b.tile_list(t).iter().map(|&e| (b, e)));
     }
+    // The tile's buffers for small records, taken out of the tile for the walk (checked once,
+    // `scan::QuadBuffers`) and put back around any other entry.
+    let mut bufs = if tl.small { scan::QuadBuffers::take(tl.tile) } else { None };
     for (k, &(b, e)) in list.iter().enumerate() {
         if let Some(&(nb, next)) = list.get(k + 4) {
             nb.records.prefetch(next, tl.record_bytes);
         }
         tl.ahead[0].step::<4>();
         tl.ahead[1].step::<1>();
-        if tl.small
+        if let Some(q) = &mut bufs
             && e & KIND == RECORD
             && let Record::Tri(rec) = b.records.get(e)
-            && scan::small_record_body::<V, FS, AVX2>(tl.tile, tl.r, rec, tl.state, fs, tl.masks)
+            && scan::small_record_body::<V, FS, AVX2>(q, tl.r, rec, tl.state, fs, tl.masks)
         {
             continue;
         }
-        other(tl.tile, b, e);
+        if let Some(q) = bufs.take() {
+            q.put_back(tl.tile);
+            other(tl.tile, b, e);
+            bufs = scan::QuadBuffers::take(tl.tile);
+        } else {
+            other(tl.tile, b, e);
+        }
+    }
+    if let Some(q) = bufs {
+        q.put_back(tl.tile);
     }
 }
 

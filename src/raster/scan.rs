@@ -269,7 +269,10 @@ macro_rules! small_record_for {
             fs: &FS,
             masks: VaryingMasks,
         ) -> bool {
-            small_record_body::<V, FS, $avx2>(tile, r, rec, state, fs, masks)
+            let Some(mut bufs) = QuadBuffers::take(tile) else { unreachable!("the caller checks the configuration") };
+            let drawn = small_record_body::<V, FS, $avx2>(&mut bufs, r, rec, state, fs, masks);
+            bufs.put_back(tile);
+            drawn
         }
     };
 }
@@ -289,7 +292,7 @@ small_record_for!(
 
 #[inline(always)]
 pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
-    tile: &mut TileMut,
+    bufs: &mut QuadBuffers,
     r: &TileRect,
     rec: &TriRecord<V>,
     state: &RasterState,
@@ -303,12 +306,11 @@ pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX
     if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS {
         return false;
     }
-    debug_assert!(block_quads_apply::<V, FS>(tile, state), "the caller checks the configuration");
     let Some(block) = rec.block_mask::<AVX2>(xb, yb, [x0, y0, x1, y1]) else { return false };
     let v = rec.xy[0];
     let tri =
         QuadSetup { origin: origin_of([v[0] as i64, v[1] as i64]), z: &rec.z, inv_w: &rec.inv_w, front: rec.front() };
-    block_quads_for::<V, FS, AVX2>(tile, r, tri, &mut &rec.var_w, fs, masks, &Block::of(xb, yb, block), state);
+    block_quads_for::<V, FS, AVX2>(bufs, r, tri, &mut &rec.var_w, fs, masks, &Block::of(xb, yb, block), state);
     true
 }
 
@@ -388,7 +390,9 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {
-            block_quads_for::<V, FS, AVX2>(tile, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
+            let mut bufs = QuadBuffers::take(tile).expect("the configuration has both buffers");
+            block_quads_for::<V, FS, AVX2>(&mut bufs, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
+            bufs.put_back(tile);
             return;
         }
         let Block { lower, upper, mut quads, .. } = blk;
@@ -532,6 +536,39 @@ impl<'a> QuadSetup<'a> {
     }
 }
 
+/// A tile's depth and colour buffers as arrays of `TILE_PIXELS`, taken out of the tile for
+/// `block_quads` (whose configuration has both): checked and converted once, not at every
+/// triangle (the two buffers' presence and lengths were ~16 instructions an entry of the
+/// tile's loop). While taken, the tile has neither; `put_back` returns them.
+pub(crate) struct QuadBuffers<'t> {
+    depth: &'t mut [f32; TILE_PIXELS],
+    color: &'t mut [[f32; 4]; TILE_PIXELS],
+}
+
+impl<'t> QuadBuffers<'t> {
+    /// The tile's buffers, or None (the tile unchanged) when it lacks one.
+    #[inline(always)]
+    pub fn take(tile: &mut TileMut<'t>) -> Option<QuadBuffers<'t>> {
+        if tile.depth.is_none() || tile.color.is_none() {
+            return None;
+        }
+        let (Some(depth), Some(color)) = (tile.depth.take(), tile.color.take()) else { unreachable!("both checked") };
+        let (Ok(depth), Ok(color)) =
+            (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
+        else {
+            unreachable!("a tile's buffers hold TILE_PIXELS pixels")
+        };
+        Some(QuadBuffers { depth, color })
+    }
+
+    /// Returns the buffers to their tile.
+    #[inline(always)]
+    pub fn put_back(self, tile: &mut TileMut<'t>) {
+        tile.depth = Some(self.depth);
+        tile.color = Some(self.color);
+    }
+}
+
 impl Block {
     /// The block of 4×4 quads from (xb, yb) (even) with coverage `block` (byte i: row yb + i,
     /// bit j: column xb + j).
@@ -565,7 +602,7 @@ pub(crate) fn block_quads_apply<const V: usize, FS: FragmentShader<V>>(tile: &Ti
 /// `block_quads` with the state's depth function and write mask (`block_quads_apply` holds).
 #[inline(always)]
 fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
-    tile: &mut TileMut,
+    bufs: &mut QuadBuffers,
     r: &TileRect,
     tri: QuadSetup<'_>,
     planes: &mut impl VaryingPlanes<V>,
@@ -577,7 +614,7 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     let write = state.depth_write;
     macro_rules! quads {
         ($test:expr) => {
-            block_quads::<V, FS, AVX2>(tile, r, tri, planes, fs, masks, blk, write, $test)
+            block_quads::<V, FS, AVX2>(bufs, r, tri, planes, fs, masks, blk, write, $test)
         };
     }
     use super::state::CompareFunc as F;
@@ -638,7 +675,7 @@ struct Block {
 /// does, quad for quad, without deciding the state again at each one.
 #[inline(always)]
 fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
-    tile: &mut TileMut,
+    bufs: &mut QuadBuffers,
     r: &TileRect,
     tri: QuadSetup<'_>,
     planes: &mut impl VaryingPlanes<V>,
@@ -648,18 +685,11 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     write: bool,
     test: impl Fn(F4, F4) -> u32,
 ) {
-    let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else {
-        unreachable!("the caller checked both buffers")
-    };
-    // The tile's buffers as arrays, and every quad's first pixel bounded by the last a quad
-    // can have (a no-op: a covered quad lies in the tile), so that the compiler sees each
-    // access in bounds and checks none (two compare-and-branch pairs a quad, one more a
-    // shaded quad).
-    let (Ok(depth), Ok(color)) =
-        (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
-    else {
-        unreachable!("a tile's buffers hold TILE_PIXELS pixels")
-    };
+    // The tile's buffers as arrays (`QuadBuffers`), and every quad's first pixel bounded by
+    // the last a quad can have (a no-op: a covered quad lies in the tile), so that the
+    // compiler sees each access in bounds and checks none (two compare-and-branch pairs a
+    // quad, one more a shaded quad).
+    let QuadBuffers { depth, color } = bufs;
     // (The quad at (TILE − 2, TILE − 2), the last one's first pixel.)
     const LAST_QUAD: usize = TILE_PIXELS - TILE - 2;
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
