@@ -658,6 +658,28 @@ impl MapBits for [f32] {
     }
 }
 
+/// Quad (j, k) of a block — `Block::quads`' bit 16k + 2j — as `block_quads` steps to it:
+/// its columns and rows from the block's first quad as f64 (2j, 2k: exact) and its first
+/// pixel's offset in the tile from the block's (2k·TILE + 2j). Indexed by the bit (the odd
+/// bits and j ≥ 4 are never a quad's, and hold the same formula's values).
+#[derive(Clone, Copy)]
+struct QuadStep {
+    dx: f64,
+    dy: f64,
+    at: u32,
+}
+
+static QUAD_STEPS: [QuadStep; 64] = {
+    let mut t = [QuadStep { dx: 0.0, dy: 0.0, at: 0 }; 64];
+    let mut b = 0;
+    while b < 64 {
+        let (j, k) = ((b & 15) / 2, b >> 4);
+        t[b] = QuadStep { dx: (2 * j) as f64, dy: (2 * k) as f64, at: (2 * k * TILE + 2 * j) as u32 };
+        b += 1;
+    }
+    t
+};
+
 /// A small triangle's quads in one block of 4×4 quads: bit 16·k + 2·j of `quads` is quad
 /// (j, k) from the block's lower-left pixel (xb, yb), `lower` and `upper` its lanes' rows
 /// (`raster_triangle_body` makes them).
@@ -719,15 +741,17 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
         let (j, k) = ((b & 15) as usize / 2, (b >> 4) as usize);
         let (xq, yq) = (blk.xb + 2 * j as i64, blk.yb + 2 * k as i64);
         // Each lane's centre offset from the origin, (x + 0.5) − ox, as `shade_quad` makes it,
-        // from the block's. (Per quad, not from a table made per triangle: read from the
-        // table, the planes' evaluations for a shader reading many varyings were not
-        // vectorised, car +1.6 %.)
-        let (fj, fk) = ((2 * j) as f64, (2 * k) as f64);
+        // from the block's: 2j and 2k, and the quad's place in the block, read by the quad's
+        // bit from a static (`QUAD_STEPS`) rather than made from it. (Per quad, not from a
+        // table made per triangle: read from the table, the planes' evaluations for a
+        // shader reading many varyings were not vectorised, car +1.6 %.)
+        let step = &QUAD_STEPS[b as usize & 63];
+        let (fj, fk) = (step.dx, step.dy);
         let rx: &[f64; 4] = &std::array::from_fn(|l| rx0[l] + fj);
         let ry: &[f64; 4] = &std::array::from_fn(|l| ry0[l] + fk);
         let zp = z_plane.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
-        let at = block_at + 2 * k * TILE + 2 * j;
+        let at = block_at + step.at as usize;
         debug_assert!(at == r.local(xq, yq) && at <= LAST_QUAD, "a covered quad lies in its tile");
         let base = at.min(LAST_QUAD);
         let q = &mut depth[base..base + TILE + 2];
