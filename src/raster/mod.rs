@@ -588,10 +588,12 @@ impl<const V: usize> Records<V> {
         match self.get(e) {
             Record::Tri(r) => {
                 // (Records are line-aligned; a loop over the record's few lines, each asked
-                // for if the tile reads it: unrolled, no loop of a length known only at run time.)
+                // for if the tile reads it: unrolled, no loop of a length known only at run time.
+                // Every tile reads the header and the depth and 1/w planes, which end in the
+                // second line: those lines are asked for without a test.)
                 let base = r as *const TriRecord<V> as *const u8;
                 for line in 0..std::mem::size_of::<TriRecord<V>>() / 64 {
-                    if 64 * line < tri_bytes {
+                    if 64 * line < TriRecord::<V>::PLANES_AT || 64 * line < tri_bytes {
                         prefetch_bytes(base.wrapping_add(64 * line), 1);
                     }
                 }
