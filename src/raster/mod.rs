@@ -235,7 +235,7 @@ fn records_tile_baseline<const V: usize, FS: FragmentShader<V>>(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline(never)]
 unsafe fn records_tile_avx2<const V: usize, FS: FragmentShader<V>>(
     tl: &mut RecordsTile<'_, '_, V>,

@@ -225,7 +225,7 @@ raster_triangle_for!(
 raster_triangle_for!(
     true,
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     #[inline(never)]
     raster_triangle_avx2
 );
@@ -285,7 +285,7 @@ small_record_for!(
 small_record_for!(
     true,
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     #[inline(never)]
     small_record_avx2
 );
@@ -816,7 +816,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
 /// mask's sign bit (the same bits as the bitwise select: a mask is all ones or zero). The
 /// select's and, and-not and or came to ~4 instructions a shaded quad more.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 unsafe fn blend_row_avx2(row: &mut [[f32; 4]; 2], a: [f32; 4], b: [f32; 4], m: &[u32; 8]) {
     use std::arch::x86_64::*;

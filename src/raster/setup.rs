@@ -950,7 +950,7 @@ fn covered(e: &EdgeLanes) -> u32 {
 /// caller, so exact), each next row dk[i] more; row r's mask (byte r) has bit c set iff no
 /// edge is negative there, within `window`.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: u64) -> u64 {
     use std::arch::x86_64::*;
@@ -968,7 +968,7 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
 /// form, each a lane of three (vertex i and vertex i + 1 side by side), then
 /// `rows_avx2_lanes`. (`block_masks_are_the_coverage` checks it against the scalar form.)
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
     use std::arch::x86_64::*;
@@ -1012,7 +1012,7 @@ unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u6
 /// `rows_avx2`'s rows from the edges' first row `e` (lane c: column c) and their steps a
 /// row `d`.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 unsafe fn rows_avx2_lanes(
     e: [std::arch::x86_64::__m256i; 3],

@@ -63,7 +63,7 @@ fn sel(m: &M, a: &L, b: &L) -> L {
 /// the masks' sign bits: the same bits as the bitwise picks (`setup4`'s `pick`), which took
 /// three ands and two ors.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 unsafe fn pick_avx2(a: &[L; 3], m: &[M; 3]) -> L {
     use std::arch::x86_64::*;
@@ -371,7 +371,7 @@ impl<const V: usize> Fours<V> {
 /// # Safety
 /// The CPU has AVX2, and `slots` holds exactly as many records as `f` has live lanes.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
 pub(crate) unsafe fn write_kept<const V: usize>(f: &Fours<V>, slots: &mut [TriRecord<V>], planes: usize) {
     use std::arch::x86_64::*;
@@ -498,7 +498,7 @@ assemble_fours_for!(
 assemble_fours_for!(
     true,
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     #[inline(never)]
     assemble_fours_avx2
 );
@@ -609,7 +609,7 @@ mod tests {
         #[cfg(not(all(target_arch = "x86_64", not(feature = "portable-lanes"))))]
         let _ = (f, read, case);
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::raster::isa::avx2_detected() {
             let planes = TriRecord::<V>::planes_read(read);
             let want: Vec<TriRecord<V>> = f.records();
             let kept = |i: usize| {
@@ -623,7 +623,8 @@ mod tests {
                 by_set.push(slot);
             }
             let mut by_lanes: Vec<TriRecord<V>> = (0..want.len()).map(kept).collect();
-            // SAFETY: AVX2 was detected, and there is one slot for each live lane.
+            // SAFETY: AVX2 (and the features the AVX2 forms are compiled with) was detected, and
+            // there is one slot for each live lane.
             unsafe { write_kept(f, &mut by_lanes, planes) };
             // The record's bytes up to its last plane (the padding after it is not data).
             let data = TriRecord::<V>::PLANES_AT + V * std::mem::size_of::<Plane>();
