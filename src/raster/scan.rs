@@ -10,7 +10,9 @@
 use super::fragment::write_color;
 use super::isa::Isa;
 use super::lanes::{F4, M4};
-use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
+use super::setup::{
+    MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, quads_of_rows, set_flat_planes,
+};
 use super::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use super::state::RasterState;
 use super::target::{TILE, TILE_PIXELS, TileMut};
@@ -386,7 +388,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // Byte i: row yb + i, bit j: column xb + j. (Moving the rows by one column cannot
         // carry a bit into the next byte: then x1 − x0 ≤ 7, so bit 7 of every row is clear.)
         let block = (m.bits() << (x0 - xb)) << (8 * (y0 - yb));
-        let blk = Block::of(xb, yb, block);
+        let blk = Block::of(xb, yb, quads_of_rows(block));
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {
@@ -395,12 +397,12 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
             bufs.put_back(tile);
             return;
         }
-        let Block { lower, upper, mut quads, .. } = blk;
+        let mut quads = blk.quads;
         while quads != 0 {
             let b = quads.trailing_zeros();
             quads &= quads - 1;
-            let covered = ((lower >> b) & 3) as u32 | (((upper >> b) & 3) as u32) << 2;
-            let (xq, yq) = (xb + (b & 15) as i64, yb + 2 * (b >> 4) as i64);
+            let (covered, j, k) = blk.quad(b);
+            let (xq, yq) = (xb + 2 * j as i64, yb + 2 * k as i64);
             shade_quad(tile, r, tri, &mut planes, state, fs, masks, xq, yq, covered);
         }
         return;
@@ -570,17 +572,22 @@ impl<'t> QuadBuffers<'t> {
 }
 
 impl Block {
-    /// The block of 4×4 quads from (xb, yb) (even) with coverage `block` (byte i: row yb + i,
-    /// bit j: column xb + j).
+    /// The block of 4×4 quads from (xb, yb) (even) with coverage `cov` in quad order
+    /// (`setup::quads_of_rows`: bits 4q … 4q + 3, the lanes of quad q = 4k + j).
     #[inline(always)]
-    fn of(xb: i64, yb: i64, block: u64) -> Block {
-        const EVEN_ROWS: u64 = 0x00ff_00ff_00ff_00ff;
-        let (lower, upper) = (block & EVEN_ROWS, (block >> 8) & EVEN_ROWS);
-        // Bit 16·k + 2·j: quad (j, k) of the block has a covered lane. Visited in increasing
-        // bit order: row pairs upwards, each left to right, as the row loop visits them.
-        let pairs = lower | upper;
-        let quads = (pairs | pairs >> 1) & 0x0055_0055_0055_0055;
-        Block { xb, yb, lower, upper, quads }
+    fn of(xb: i64, yb: i64, cov: u64) -> Block {
+        // Bit 4q: quad q has a covered lane. Visited in increasing bit order: row pairs
+        // upwards, each left to right, as the row loop visits them.
+        let any = cov | cov >> 1;
+        let quads = (any | any >> 2) & 0x1111_1111_1111_1111;
+        Block { xb, yb, cov, quads }
+    }
+
+    /// Quad q's lanes (bit l: lane l) and its column and row in the block, from its bit
+    /// b = 4q in `quads`.
+    #[inline(always)]
+    fn quad(&self, b: u32) -> (u32, usize, usize) {
+        (((self.cov >> b) & 0xf) as u32, (b as usize >> 2) & 3, b as usize >> 4)
     }
 }
 
@@ -658,36 +665,37 @@ impl MapBits for [f32] {
     }
 }
 
-/// Quad (j, k) of a block — `Block::quads`' bit 16k + 2j — as `block_quads` steps to it:
-/// its columns and rows from the block's first quad as f64 (2j, 2k: exact) and its first
-/// pixel's offset in the tile from the block's (2k·TILE + 2j). Indexed by the bit (the odd
-/// bits and j ≥ 4 are never a quad's, and hold the same formula's values).
+/// Quad q = 4k + j of a block (`Block::quads`' bit 4q) as `block_quads` steps to it: its
+/// columns and rows from the block's first quad as f64 (2j, 2k: exact) and its first pixel's
+/// offset in the tile from the block's (2k·TILE + 2j). (32 bytes an entry: quad q's is at
+/// 8 times its bit, an address the quad's bit makes without a multiply.)
 #[derive(Clone, Copy)]
+#[repr(C, align(32))]
 struct QuadStep {
     dx: f64,
     dy: f64,
-    at: u32,
+    at: u64,
 }
 
-static QUAD_STEPS: [QuadStep; 64] = {
-    let mut t = [QuadStep { dx: 0.0, dy: 0.0, at: 0 }; 64];
-    let mut b = 0;
-    while b < 64 {
-        let (j, k) = ((b & 15) / 2, b >> 4);
-        t[b] = QuadStep { dx: (2 * j) as f64, dy: (2 * k) as f64, at: (2 * k * TILE + 2 * j) as u32 };
-        b += 1;
+static QUAD_STEPS: [QuadStep; 16] = {
+    let mut t = [QuadStep { dx: 0.0, dy: 0.0, at: 0 }; 16];
+    let mut q = 0;
+    while q < 16 {
+        let (j, k) = (q % 4, q / 4);
+        t[q] = QuadStep { dx: (2 * j) as f64, dy: (2 * k) as f64, at: (2 * k * TILE + 2 * j) as u64 };
+        q += 1;
     }
     t
 };
 
-/// A small triangle's quads in one block of 4×4 quads: bit 16·k + 2·j of `quads` is quad
-/// (j, k) from the block's lower-left pixel (xb, yb), `lower` and `upper` its lanes' rows
-/// (`raster_triangle_body` makes them).
+/// A small triangle's quads in one block of 4×4 quads: bit 4q of `quads` (q = 4k + j) is
+/// quad (j, k) from the block's lower-left pixel (xb, yb), bits 4q … 4q + 3 of `cov` its
+/// lanes (`raster_triangle_body` and `small_record_body` make them). (In this order a quad's
+/// lanes are one shift of one word; with the rows' masks as they come, two of two.)
 struct Block {
     xb: i64,
     yb: i64,
-    lower: u64,
-    upper: u64,
+    cov: u64,
     quads: u64,
 }
 
@@ -737,15 +745,14 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     while quads != 0 {
         let b = quads.trailing_zeros();
         quads &= quads - 1;
-        let covered = ((blk.lower >> b) & 3) as u32 | (((blk.upper >> b) & 3) as u32) << 2;
-        let (j, k) = ((b & 15) as usize / 2, (b >> 4) as usize);
+        let (covered, j, k) = blk.quad(b);
         let (xq, yq) = (blk.xb + 2 * j as i64, blk.yb + 2 * k as i64);
         // Each lane's centre offset from the origin, (x + 0.5) − ox, as `shade_quad` makes it,
         // from the block's: 2j and 2k, and the quad's place in the block, read by the quad's
         // bit from a static (`QUAD_STEPS`) rather than made from it. (Per quad, not from a
         // table made per triangle: read from the table, the planes' evaluations for a
         // shader reading many varyings were not vectorised, car +1.6 %.)
-        let step = &QUAD_STEPS[b as usize & 63];
+        let step = &QUAD_STEPS[(b >> 2) as usize & 15];
         let (fj, fk) = (step.dx, step.dy);
         let rx: &[f64; 4] = &std::array::from_fn(|l| rx0[l] + fj);
         let ry: &[f64; 4] = &std::array::from_fn(|l| ry0[l] + fk);

@@ -474,25 +474,29 @@ impl<const V: usize> TriRecord<V> {
     /// magnitude, so the i32 lanes are exact. None for a larger triangle.
     #[inline(always)]
     pub fn block_mask<const AVX2: bool>(&self, xb: i64, yb: i64, [x0, y0, x1, y1]: [i64; 4]) -> Option<u64> {
-        let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
         // The block's first centre (bounded by the box, which is near the vertices).
         let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
-        let bits = self.block_rows::<AVX2>(px, py, y1 - yb, window)?;
-        // Row yb is outside the box when y0 is odd.
-        Some(if y0 > yb { bits & !0xff } else { bits })
-    }
-
-    /// `block_mask`'s rows from the block's first centre (px, py): None past `BLOCK_EXTENT`.
-    #[inline(always)]
-    fn block_rows<const AVX2: bool>(&self, px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
         // The same integers in lanes: the three edges' set-up at once (the scalar form below
-        // is ~120 instructions an entry, most of them moves between registers and the stack).
+        // is ~120 instructions an entry, most of them moves between registers and the stack),
+        // the rows' signs straight into quad order, cut to the box by the windows' tables.
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
+            let (c0, c1, r0, r1) = ((x0 - xb) as usize, (x1 - xb) as usize, (y0 - yb) as usize, (y1 - yb) as usize);
+            let window = QUAD_COLUMNS[c0 & 1][c1 & 15] & QUAD_ROWS[r0 & 1][r1 & 15];
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
-            return unsafe { block_avx2(&self.xy, px, py, rows, window) };
+            return unsafe { block_avx2(&self.xy, px, py) }.map(|cov| cov & window);
         }
+        let window = ((1u64 << (x1 - xb)) - 1) & !((1u64 << (x0 - xb)) - 1);
+        let bits = self.block_rows(px, py, y1 - yb, window)?;
+        // Row yb is outside the box when y0 is odd.
+        Some(quads_of_rows(if y0 > yb { bits & !0xff } else { bits }))
+    }
+
+    /// `block_mask`'s rows (byte r: row r) from the block's first centre (px, py), in portable
+    /// lanes: None past `BLOCK_EXTENT`.
+    #[inline(always)]
+    fn block_rows(&self, px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
         let v = self.xy;
         let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
         let (ymin, ymax) = (v[0][1].min(v[1][1]).min(v[2][1]), v[0][1].max(v[1][1]).max(v[2][1]));
@@ -511,9 +515,58 @@ impl<const V: usize> TriRecord<V> {
             k[i] = -dy * (px - p[0]) + dx * (py - p[1]) - bias;
             (sx[i], dk[i]) = (-dy * SUB as i32, dx * SUB as i32);
         }
-        Some(rows_for::<AVX2>(k, sx, dk, rows, window))
+        Some(rows_for::<false>(k, sx, dk, rows, window))
     }
 }
+
+/// A block's coverage by rows (byte r: row r, bit c: column c) in quad order: bits 4q … 4q + 3
+/// are quad q = 4k + j's lanes — bit 4q + l lane l: columns 2j and 2j + 1 of row 2k (lanes 0
+/// and 1), then of row 2k + 1 (2 and 3). Each row's four pairs of columns spread to every
+/// fourth pair of bits, the even rows' into the nibbles' low halves and the odd rows' into
+/// their high halves.
+#[inline(always)]
+pub const fn quads_of_rows(rows: u64) -> u64 {
+    const EVEN_ROWS: u64 = 0x00ff_00ff_00ff_00ff;
+    // Within each 16 bits, the low byte's pairs of bits to bits 0–1, 4–5, 8–9 and 12–13.
+    const fn spread(x: u64) -> u64 {
+        let x = (x | x << 4) & 0x0f0f_0f0f_0f0f_0f0f;
+        (x | x << 2) & 0x3333_3333_3333_3333
+    }
+    spread(rows & EVEN_ROWS) | spread((rows >> 8) & EVEN_ROWS) << 2
+}
+
+/// The columns c0 … c1 − 1 (c0 ∈ {0, 1}, c1 ≤ 8) of every row of a block, in quad order
+/// (`quads_of_rows`): `block_mask`'s window.
+static QUAD_COLUMNS: [[u64; 16]; 2] = {
+    let mut t = [[0u64; 16]; 2];
+    let mut c0 = 0;
+    while c0 < 2 {
+        let mut c1 = c0;
+        while c1 <= 8 {
+            let row = ((1u64 << c1) - 1) & !((1u64 << c0) - 1);
+            t[c0][c1] = quads_of_rows(row * 0x0101_0101_0101_0101);
+            c1 += 1;
+        }
+        c0 += 1;
+    }
+    t
+};
+
+/// The rows r0 … r1 − 1 (r0 ∈ {0, 1}, r1 ≤ 8) of a block, in quad order.
+static QUAD_ROWS: [[u64; 16]; 2] = {
+    let mut t = [[0u64; 16]; 2];
+    let mut r0 = 0;
+    while r0 < 2 {
+        let mut r1 = r0;
+        while r1 <= 8 {
+            let rows = if r1 == 8 { !0u64 } else { (1u64 << (8 * r1)) - 1 } & !((1u64 << (8 * r0)) - 1);
+            t[r0][r1] = quads_of_rows(rows);
+            r1 += 1;
+        }
+        r0 += 1;
+    }
+    t
+};
 
 /// The masks of `rows` rows of eight columns (byte r: row r, bit c: column c, within
 /// `window`): a column is covered where no edge value k[i] + c·sx[i] + r·dk[i] is negative,
@@ -970,7 +1023,7 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
-unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
+unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32) -> Option<u64> {
     use std::arch::x86_64::*;
     // x0 y0 x1 y1 | x2 y2 0 0.
     let lo = unsafe { _mm_loadu_si128(xy.as_ptr() as *const __m128i) };
@@ -1006,7 +1059,7 @@ unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32, rows: i64, window: u6
     let at = |x: __m256i, i: i32| _mm256_permutevar8x32_epi32(x, _mm256_set1_epi32(i));
     let lane = |i: i32| _mm256_add_epi32(at(k, i), _mm256_mullo_epi32(c, at(sx, i)));
     // SAFETY: compiled for AVX2, as this function is.
-    Some(unsafe { rows_avx2_lanes([lane(0), lane(1), lane(2)], [at(dk, 0), at(dk, 1), at(dk, 2)], rows, window) })
+    Some(unsafe { cover_avx2::<true>([lane(0), lane(1), lane(2)], [at(dk, 0), at(dk, 1), at(dk, 2)]) })
 }
 
 /// `rows_avx2`'s rows from the edges' first row `e` (lane c: column c) and their steps a
@@ -1020,6 +1073,22 @@ unsafe fn rows_avx2_lanes(
     rows: i64,
     window: u64,
 ) -> u64 {
+    // SAFETY: compiled for AVX2, as this function is.
+    let bits = unsafe { cover_avx2::<false>(e, d) };
+    // Rows 0 … rows − 1 (rows ≤ 8), each within the window.
+    let row_window = window * 0x0101_0101_0101_0101;
+    let wanted = if rows >= MASK_ROWS { !0 } else { (1u64 << (8 * rows)) - 1 };
+    bits & row_window & wanted
+}
+
+/// The coverage of eight rows of eight columns from the edges' first row `e` (lane c: column
+/// c) and their steps a row `d` (a pixel covered where no edge is negative), by rows (byte r:
+/// row r) or, `QUADS`, in quad order (`quads_of_rows`); the rows past those wanted may wrap,
+/// and the callers mask them off.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+#[inline]
+unsafe fn cover_avx2<const QUADS: bool>(e: [std::arch::x86_64::__m256i; 3], d: [std::arch::x86_64::__m256i; 3]) -> u64 {
     use std::arch::x86_64::*;
     let [mut e0, mut e1, mut e2] = e;
     let [d0, d1, d2] = d;
@@ -1034,21 +1103,27 @@ unsafe fn rows_avx2_lanes(
         any_negative
     };
     // Four rows' signs to one bit a lane: saturating packs keep each sign, and leave in each
-    // 128-bit half the four rows' columns 0–3 (low half) or 4–7 (high), row by row; the
-    // permute puts each row's two halves side by side, so bit 8r + c is row r, column c.
-    // (A movemask, a shift and an or a row cost 18 instructions more an entry.)
-    let order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+    // 128-bit half the four rows' columns 0–3 (low half) or 4–7 (high), row by row (four
+    // bytes each: rows a, b, c, d's columns 0–3, then their columns 4–7). By rows, a permute
+    // puts each row's two fours side by side, so bit 8r + c is row r, column c. (A movemask,
+    // a shift and an or a row cost 18 instructions more an entry.) In quad order, the
+    // permute puts each pair of rows' fours in one half (a, b, a, b: the lower pair; c, d, c,
+    // d), and a shuffle within the halves the four lanes of each quad together (a's two
+    // columns, b's two).
+    let order =
+        if QUADS { _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7) } else { _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7) };
+    let quad_lanes = _mm256_setr_epi8(
+        0, 1, 4, 5, 2, 3, 6, 7, 8, 9, 12, 13, 10, 11, 14, 15, 0, 1, 4, 5, 2, 3, 6, 7, 8, 9, 12, 13, 10, 11, 14, 15,
+    );
     let mut four = || {
         let (a, b, c, d) = (row(), row(), row(), row());
         let signs = _mm256_packs_epi16(_mm256_packs_epi32(a, b), _mm256_packs_epi32(c, d));
-        !(_mm256_movemask_epi8(_mm256_permutevar8x32_epi32(signs, order)) as u32) as u64
+        let signs = _mm256_permutevar8x32_epi32(signs, order);
+        let signs = if QUADS { _mm256_shuffle_epi8(signs, quad_lanes) } else { signs };
+        !(_mm256_movemask_epi8(signs) as u32) as u64
     };
     const _: () = assert!(MASK_ROWS == 8 && MASK_COLUMNS == 8, "two fours of rows of eight lanes");
-    let bits = four() | four() << 32;
-    // Rows 0 … rows − 1 (rows ≤ 8), each within the window.
-    let row_window = window * 0x0101_0101_0101_0101;
-    let wanted = if rows >= MASK_ROWS { !0 } else { (1u64 << (8 * rows)) - 1 };
-    bits & row_window & wanted
+    four() | four() << 32
 }
 
 #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))]
@@ -1499,6 +1574,7 @@ mod tests {
                     want |= (t.geom.covers(x, y) as u64) << (8 * (y - yb) + (x - xb));
                 }
             }
+            let want = quads_of_rows(want);
             assert_eq!(got, want, "case {case}: {:?}, box {:?} in block ({xb}, {yb})", rec.xy, [x0, y0, x1, y1]);
             taken += 1;
             covered += want.count_ones();
@@ -1507,6 +1583,24 @@ mod tests {
             taken > 15_000 && refused > 60 && covered > 50_000,
             "{taken} taken, {refused} refused, {covered} covered"
         );
+    }
+
+    /// `quads_of_rows` puts each pixel of a block where its quad's lanes are: row 2k + i,
+    /// column 2j + c at bit 4(4k + j) + 2i + c, for every pixel alone and random masks.
+    #[test]
+    fn quad_order_is_each_pixels_lane() {
+        let place = |r: u64, c: u64| 4 * (4 * (r / 2) + c / 2) + 2 * (r % 2) + c % 2;
+        for r in 0..8 {
+            for c in 0..8 {
+                assert_eq!(quads_of_rows(1 << (8 * r + c)), 1 << place(r, c), "row {r}, column {c}");
+            }
+        }
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        for _ in 0..1000 {
+            let rows = rng.next_u64();
+            let want = (0..64).filter(|&b| rows >> b & 1 != 0).fold(0u64, |m, b| m | 1 << place(b / 8, b % 8));
+            assert_eq!(quads_of_rows(rows), want, "{rows:#x}");
+        }
     }
 
     /// The tie rule's bias from shifts is the rule as written: an edge is inclusive iff it runs
