@@ -463,6 +463,24 @@ impl<const V: usize> TriRecord<V> {
 /// edge values over a block are then far inside i32.
 const BLOCK_EXTENT: i32 = 16 * SUB as i32;
 
+/// Whether the triangle of vertices `v` is at most `BLOCK_EXTENT` wide and tall: whether
+/// each edge spans at most that in x and in y (of three points, the two farthest apart in x
+/// are an edge's ends, and so in y). The spans are differences of i32 that wrap; they are
+/// still exact tests, because a drawn triangle lies in its viewport, so its true spans are at
+/// most `MAX_VIEWPORT`·SUB < 2^31.3 sub-pixels, and a wrapped one (2^32 less) is then far
+/// past the limit (asserted below; |i32::MIN| read as u32 is 2^31, past it too).
+#[inline(always)]
+fn small_edges(v: [[i32; 2]; 3]) -> bool {
+    (0..3).all(|i| {
+        let (p, q) = (v[i], v[(i + 1) % 3]);
+        let span = |c: usize| q[c].wrapping_sub(p[c]).wrapping_abs() as u32;
+        span(0) <= BLOCK_EXTENT as u32 && span(1) <= BLOCK_EXTENT as u32
+    })
+}
+// A wrapped span, 2^32 less its true value, is past the limit for every true one a viewport
+// allows.
+const _: () = assert!(MAX_VIEWPORT * (SUB as f64) < ((1u64 << 32) - BLOCK_EXTENT as u64 - 1) as f64);
+
 impl<const V: usize> TriRecord<V> {
     /// The coverage of a small triangle in the block of 8×8 pixels from (xb, yb), inside the
     /// pixels [x0, x1) × [y0, y1) (its box in the tile, within the block): byte r is row
@@ -498,11 +516,7 @@ impl<const V: usize> TriRecord<V> {
     #[inline(always)]
     fn block_rows(&self, px: i32, py: i32, rows: i64, window: u64) -> Option<u64> {
         let v = self.xy;
-        let (xmin, xmax) = (v[0][0].min(v[1][0]).min(v[2][0]), v[0][0].max(v[1][0]).max(v[2][0]));
-        let (ymin, ymax) = (v[0][1].min(v[1][1]).min(v[2][1]), v[0][1].max(v[1][1]).max(v[2][1]));
-        // (A difference that does not fit i32 wraps, but read as u32 it is still exact.)
-        if xmax.wrapping_sub(xmin) as u32 > BLOCK_EXTENT as u32 || ymax.wrapping_sub(ymin) as u32 > BLOCK_EXTENT as u32
-        {
+        if !small_edges(v) {
             return None;
         }
         let (mut k, mut sx, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
@@ -1032,18 +1046,14 @@ unsafe fn block_avx2(xy: &[[i32; 2]; 3], px: i32, py: i32) -> Option<u64> {
     // Lanes 0–2: x of vertex i (p) and of vertex i + 1 (q); lanes 4–6 their y.
     let p = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 2, 4, 0, 1, 3, 5, 1));
     let q = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(2, 4, 0, 2, 3, 5, 1, 3));
-    // The extent: lanes 0 and 1 of the pairwise max (min) together hold all three vertices.
-    let (mx, mn) = (_mm256_max_epi32(p, q), _mm256_min_epi32(p, q));
-    let mx = _mm256_max_epi32(mx, _mm256_shuffle_epi32::<0b01>(mx));
-    let mn = _mm256_min_epi32(mn, _mm256_shuffle_epi32::<0b01>(mn));
-    let span = _mm256_sub_epi32(mx, mn);
+    // The edges' spans (lane 3 repeats edge 0's; `small_edges` says why they are the extent's
+    // test): |d| ≤ BLOCK_EXTENT as u32 iff max_u32(|d|, limit) = limit, in every lane.
+    let d = _mm256_sub_epi32(q, p);
     let limit = _mm256_set1_epi32(BLOCK_EXTENT);
-    // Lanes 0 (x) and 4 (y): span ≤ BLOCK_EXTENT as u32 iff max_u32(span, limit) = limit.
-    let within = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_max_epu32(span, limit), limit)));
-    if within & 0x11 != 0x11 {
+    let within = _mm256_cmpeq_epi32(_mm256_max_epu32(_mm256_abs_epi32(d), limit), limit);
+    if _mm256_movemask_ps(_mm256_castsi256_ps(within)) != 0xff {
         return None;
     }
-    let d = _mm256_sub_epi32(q, p);
     let (dx, dy) = (_mm256_castsi256_si128(d), _mm256_extracti128_si256::<1>(d));
     let (xs, ys) = (_mm256_castsi256_si128(p), _mm256_extracti128_si256::<1>(p));
     // `edge_functions`' bias, 1 for an exclusive edge: 1 + ((dy + (dx >> 31)) >> 31).
