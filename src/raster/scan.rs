@@ -304,7 +304,11 @@ pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX
     // The box in this tile, and its block, as `raster_triangle_body` finds them.
     let bb = rec.bbox();
     let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
-    let (xb, yb) = (x0 & !1, y0 & !1);
+    // (Rounded down to even in u32: the box's corners are pixels of the target, below 2^15.
+    // In i64 the mask did not fit an instruction, and LLVM kept it in a register it had to
+    // free for it, five instructions an entry.)
+    let even = |v: i64| (v as u32 & !1) as i64;
+    let (xb, yb) = (even(x0), even(y0));
     if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS {
         return false;
     }
