@@ -642,17 +642,23 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     }
 }
 
-/// Masks over a row pair of pixels' eight channels: index bit 0, the left pixel; bit 1, the
-/// right one.
-const ROW_MASKS: [[u32; 8]; 4] = {
-    let mut m = [[0u32; 8]; 4];
-    let mut i = 0;
-    while i < 32 {
-        let (bits, ch) = (i / 8, i % 8);
-        if bits >> (ch / 4) & 1 != 0 {
-            m[bits][ch] = !0;
+/// Masks over a quad's two rows of two pixels' eight channels, by its lanes (bit l: lane
+/// l): the lower row's (lanes 0 and 1), then the upper's (2 and 3), each all ones over a
+/// lane's channels where its bit is set. (Both rows' in one entry: one index for the two,
+/// three instructions a shaded quad fewer than an entry for each row.)
+const QUAD_MASKS: [[[u32; 8]; 2]; 16] = {
+    let mut m = [[[0u32; 8]; 2]; 16];
+    let mut lanes = 0;
+    while lanes < 16 {
+        let mut ch = 0;
+        while ch < 16 {
+            let (row, pixel) = (ch / 8, ch % 8 / 4);
+            if lanes >> (2 * row + pixel) & 1 != 0 {
+                m[lanes][row][ch % 8] = !0;
+            }
+            ch += 1;
         }
-        i += 1;
+        lanes += 1;
     }
     m
 };
@@ -790,8 +796,9 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
             // `shade_quad`'s opaque writes: a lane that is not alive gets its own colour back.
             // Each row's two pixels at once, by bits: (new & m) | (old & !m), m all ones over
             // an alive pixel's channels (a select: every bit of either value is kept, NaNs too).
-            for (at, bits, a, b) in [(0, alive & 3, c0, c1), (TILE, alive >> 2, c2, c3)] {
-                let m = &ROW_MASKS[bits as usize];
+            let lane_masks = &QUAD_MASKS[alive as usize & 15];
+            for (row, at, a, b) in [(0, 0, c0, c1), (1, TILE, c2, c3)] {
+                let m = &lane_masks[row];
                 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
                 if AVX2 {
                     let row: &mut [[f32; 4]; 2] = (&mut dst[at..at + 2]).try_into().expect("two pixels");
@@ -823,7 +830,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
 }
 
 /// `block_quads`' write of a row's two pixels, `a` and `b`, over `row`: each channel of the
-/// new colour where its mask (`ROW_MASKS`) is all ones, else the old, as one blend on the
+/// new colour where its mask (`QUAD_MASKS`) is all ones, else the old, as one blend on the
 /// mask's sign bit (the same bits as the bitwise select: a mask is all ones or zero). The
 /// select's and, and-not and or came to ~4 instructions a shaded quad more.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
