@@ -10,9 +10,7 @@
 use super::fragment::write_color;
 use super::isa::Isa;
 use super::lanes::{F4, M4};
-use super::setup::{
-    MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, quads_of_rows, set_flat_planes,
-};
+use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
 use super::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use super::state::RasterState;
 use super::target::{TILE, TILE_PIXELS, TileMut};
@@ -385,14 +383,8 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
     // and one loop over its covered quads (a loop per row pair mispredicted its exit on
     // every pair of a small triangle).
     let (xb, yb) = (x0 & !1, y0 & !1);
-    if x1 - xb <= MASK_COLUMNS
-        && y1 - yb <= MASK_ROWS
-        && let Some(m) = tri.mask_rows_for::<AVX2>(y0, y1 - y0, x0, x1)
-    {
-        // Byte i: row yb + i, bit j: column xb + j. (Moving the rows by one column cannot
-        // carry a bit into the next byte: then x1 − x0 ≤ 7, so bit 7 of every row is clear.)
-        let block = (m.bits() << (x0 - xb)) << (8 * (y0 - yb));
-        let blk = Block::of(xb, yb, quads_of_rows(block));
+    if let Some(cov) = tri.block_quads_for::<AVX2>([x0, y0, x1, y1]) {
+        let blk = Block::of(xb, yb, cov);
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {

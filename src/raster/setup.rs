@@ -969,7 +969,43 @@ impl TriGeom {
             return None;
         }
         let (px, py) = (xlo * SUB + HALF, y0 * SUB + HALF);
-        // Each edge's value at the window's first centre, its step a column and a row.
+        let (k0, sx0, dk) = self.edge_lanes(px, py, rows)?;
+        let bits = rows_for::<AVX2>(k0, sx0, dk, rows, (1u64 << n) - 1);
+        Some(MaskRows { bits, xlo })
+    }
+
+    /// The coverage of the pixels [x0, x1) × [y0, y1) — a box inside the block of 8×8 pixels
+    /// from (xb, yb) = (x0 & !1, y0 & !1) — in quad order (`quads_of_rows`), from the edge
+    /// functions as `mask_rows` takes them (None where they do not fit its i32 lanes): the
+    /// block's mask `raster_triangle_body` walks, made in that order rather than moved into it.
+    /// `AVX2` as for `mask_rows_for`.
+    #[inline(always)]
+    pub fn block_quads_for<const AVX2: bool>(&self, [x0, y0, x1, y1]: [i64; 4]) -> Option<u64> {
+        let (xb, yb) = (x0 & !1, y0 & !1);
+        let (n, rows) = (x1 - xb, y1 - yb);
+        if x0 >= x1 || y0 >= y1 || n > MASK_COLUMNS || rows > MASK_ROWS {
+            return None;
+        }
+        let (k, sx, dk) = self.edge_lanes(xb * SUB + HALF, yb * SUB + HALF, rows)?;
+        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+        if AVX2 {
+            let (c0, r0) = ((x0 - xb) as usize, (y0 - yb) as usize);
+            let window = QUAD_COLUMNS[c0 & 1][n as usize & 15] & QUAD_ROWS[r0 & 1][rows as usize & 15];
+            // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+            // CPU has it (raster::isa).
+            return Some(unsafe { quads_avx2(k, sx, dk) } & window);
+        }
+        let window = ((1u64 << n) - 1) & !((1u64 << (x0 - xb)) - 1);
+        let bits = rows_for::<false>(k, sx, dk, rows, window);
+        // Row yb is outside the box when y0 is odd.
+        Some(quads_of_rows(if y0 > yb { bits & !0xff } else { bits }))
+    }
+
+    /// Each edge's value at the centre (px, py) in sub-pixels, its step a column and a row, in
+    /// i32, where every value over eight columns and `rows` rows from there is exact in i32;
+    /// None otherwise.
+    #[inline(always)]
+    fn edge_lanes(&self, px: i64, py: i64, rows: i64) -> Option<([i32; 3], [i32; 3], [i32; 3])> {
         let (mut k0, mut sx0, mut dk) = ([0i32; 3], [0i32; 3], [0i32; 3]);
         for i in 0..3 {
             let (a, b) = (self.ea[i], self.eb[i]);
@@ -989,8 +1025,7 @@ impl TriGeom {
             // Exact in i32 now (bounded above).
             (k0[i], sx0[i], dk[i]) = (k as i32, sx as i32, sy as i32);
         }
-        let bits = rows_for::<AVX2>(k0, sx0, dk, rows, (1u64 << n) - 1);
-        Some(MaskRows { bits, xlo })
+        Some((k0, sx0, dk))
     }
 }
 
@@ -1027,6 +1062,20 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
     let d = [_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2])];
     // SAFETY: compiled for AVX2, as this function is.
     unsafe { rows_avx2_lanes(e, d, rows, window) }
+}
+
+/// `block_quads_for`'s eight rows in 256-bit lanes, in quad order (`cover_avx2`), from the
+/// edges' values and steps as `rows_avx2` takes them.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+#[inline]
+unsafe fn quads_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3]) -> u64 {
+    use std::arch::x86_64::*;
+    let c = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let lane = |i: usize| _mm256_add_epi32(_mm256_set1_epi32(k[i]), _mm256_mullo_epi32(c, _mm256_set1_epi32(sx[i])));
+    let d = [_mm256_set1_epi32(dk[0]), _mm256_set1_epi32(dk[1]), _mm256_set1_epi32(dk[2])];
+    // SAFETY: compiled for AVX2, as this function is.
+    unsafe { cover_avx2::<true>([lane(0), lane(1), lane(2)], d) }
 }
 
 /// `block_mask` in 256-bit lanes from the canonical vertices `xy`, the block's first centre
@@ -1533,7 +1582,7 @@ mod tests {
         let mut rng = crate::test_rng::XorShift::new(0x5be0_cd19_137e_2179u64);
         let mut rnd = move |n: i64| rng.below(n);
         let avx2 = crate::raster::isa::Isa::avx2();
-        let (mut taken, mut refused, mut covered) = (0, 0, 0);
+        let (mut taken, mut refused, mut covered, mut setup_blocks) = (0, 0, 0, 0);
         for case in 0..60_000 {
             // (The last, far-reaching and clamped to a few pixels: the i32 lanes would wrap.)
             let size = [3, 5, 8, 12, 16, 20, 1 << 13][case % 7] * SUB;
@@ -1586,12 +1635,20 @@ mod tests {
             }
             let want = quads_of_rows(want);
             assert_eq!(got, want, "case {case}: {:?}, box {:?} in block ({xb}, {yb})", rec.xy, [x0, y0, x1, y1]);
+            // The setup's own block (`TriGeom::block_quads_for`, both forms), where its edge
+            // values fit its lanes.
+            let from_setup = t.geom.block_quads_for::<false>([x0, y0, x1, y1]);
+            assert!(from_setup.is_none_or(|m| m == want), "case {case}: the setup's block");
+            if avx2.is_some() {
+                assert_eq!(t.geom.block_quads_for::<true>([x0, y0, x1, y1]), from_setup, "case {case}: its AVX2 form");
+            }
+            setup_blocks += from_setup.is_some() as usize;
             taken += 1;
             covered += want.count_ones();
         }
         assert!(
-            taken > 15_000 && refused > 60 && covered > 50_000,
-            "{taken} taken, {refused} refused, {covered} covered"
+            taken > 15_000 && refused > 60 && covered > 50_000 && setup_blocks > 15_000,
+            "{taken} taken, {refused} refused, {covered} covered, {setup_blocks} from the setup"
         );
     }
 
