@@ -269,10 +269,8 @@ macro_rules! small_record_for {
             fs: &FS,
             masks: VaryingMasks,
         ) -> bool {
-            let Some(mut bufs) = QuadBuffers::take(tile) else { unreachable!("the caller checks the configuration") };
-            let drawn = small_record_body::<V, FS, $avx2>(&mut bufs, r, rec, state, fs, masks);
-            bufs.put_back(tile);
-            drawn
+            let Some(mut bufs) = QuadBuffers::borrow(tile) else { unreachable!("the caller checks the configuration") };
+            small_record_body::<V, FS, $avx2>(&mut bufs, r, rec, state, fs, masks)
         }
     };
 }
@@ -388,9 +386,8 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
         // The common configuration — early depth test alone, every colour channel written —
         // in a loop of its own, with the state's decisions made once (`block_quads`).
         if block_quads_apply::<V, FS>(tile, state) {
-            let mut bufs = QuadBuffers::take(tile).expect("the configuration has both buffers");
+            let Some(mut bufs) = QuadBuffers::borrow(tile) else { unreachable!("the configuration has both buffers") };
             block_quads_for::<V, FS, AVX2>(&mut bufs, r, QuadSetup::of(tri), &mut planes, fs, masks, &blk, state);
-            bufs.put_back(tile);
             return;
         }
         let mut quads = blk.quads;
@@ -551,6 +548,20 @@ impl<'t> QuadBuffers<'t> {
             return None;
         }
         let (Some(depth), Some(color)) = (tile.depth.take(), tile.color.take()) else { unreachable!("both checked") };
+        let (Ok(depth), Ok(color)) =
+            (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
+        else {
+            unreachable!("a tile's buffers hold TILE_PIXELS pixels")
+        };
+        Some(QuadBuffers { depth, color })
+    }
+
+    /// The tile's buffers borrowed, or None when it lacks one. (For one triangle: taking them
+    /// out of the tile, and putting them back, in the scan loop's function made LLVM test the
+    /// buffers again at every quad of its other paths, (c) +3.7 % instructions.)
+    #[inline(always)]
+    pub fn borrow<'a>(tile: &'a mut TileMut<'_>) -> Option<QuadBuffers<'a>> {
+        let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else { return None };
         let (Ok(depth), Ok(color)) =
             (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
         else {
