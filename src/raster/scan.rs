@@ -548,12 +548,7 @@ impl<'t> QuadBuffers<'t> {
             return None;
         }
         let (Some(depth), Some(color)) = (tile.depth.take(), tile.color.take()) else { unreachable!("both checked") };
-        let (Ok(depth), Ok(color)) =
-            (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
-        else {
-            unreachable!("a tile's buffers hold TILE_PIXELS pixels")
-        };
-        Some(QuadBuffers { depth, color })
+        Some(QuadBuffers::of(depth, color))
     }
 
     /// The tile's buffers borrowed, or None when it lacks one. (For one triangle: taking them
@@ -562,12 +557,18 @@ impl<'t> QuadBuffers<'t> {
     #[inline(always)]
     pub fn borrow<'a>(tile: &'a mut TileMut<'_>) -> Option<QuadBuffers<'a>> {
         let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else { return None };
+        Some(QuadBuffers::of(depth, color))
+    }
+
+    /// A tile's two buffers as arrays.
+    #[inline(always)]
+    fn of<'a>(depth: &'a mut [f32], color: &'a mut [[f32; 4]]) -> QuadBuffers<'a> {
         let (Ok(depth), Ok(color)) =
             (<&mut [f32; TILE_PIXELS]>::try_from(depth), <&mut [[f32; 4]; TILE_PIXELS]>::try_from(color))
         else {
             unreachable!("a tile's buffers hold TILE_PIXELS pixels")
         };
-        Some(QuadBuffers { depth, color })
+        QuadBuffers { depth, color }
     }
 
     /// Returns the buffers to their tile.

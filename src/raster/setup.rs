@@ -551,36 +551,35 @@ pub const fn quads_of_rows(rows: u64) -> u64 {
 
 /// The columns c0 … c1 − 1 (c0 ∈ {0, 1}, c1 ≤ 8) of every row of a block, in quad order
 /// (`quads_of_rows`): `block_mask`'s window.
-static QUAD_COLUMNS: [[u64; 16]; 2] = {
-    let mut t = [[0u64; 16]; 2];
-    let mut c0 = 0;
-    while c0 < 2 {
-        let mut c1 = c0;
-        while c1 <= 8 {
-            let row = ((1u64 << c1) - 1) & !((1u64 << c0) - 1);
-            t[c0][c1] = quads_of_rows(row * 0x0101_0101_0101_0101);
-            c1 += 1;
-        }
-        c0 += 1;
-    }
-    t
-};
+static QUAD_COLUMNS: [[u64; 16]; 2] = window_table(false);
 
 /// The rows r0 … r1 − 1 (r0 ∈ {0, 1}, r1 ≤ 8) of a block, in quad order.
-static QUAD_ROWS: [[u64; 16]; 2] = {
+static QUAD_ROWS: [[u64; 16]; 2] = window_table(true);
+
+/// `QUAD_COLUMNS` (`rows` false) or `QUAD_ROWS`: entry [lo][hi] the run lo … hi − 1 of the
+/// block's columns in every row, or of its rows whole.
+const fn window_table(rows: bool) -> [[u64; 16]; 2] {
+    // The bits lo … hi − 1 of a u64 (hi ≤ 64).
+    const fn run(lo: u32, hi: u32) -> u64 {
+        (if hi == 64 { !0 } else { (1u64 << hi) - 1 }) & !((1u64 << lo) - 1)
+    }
     let mut t = [[0u64; 16]; 2];
-    let mut r0 = 0;
-    while r0 < 2 {
-        let mut r1 = r0;
-        while r1 <= 8 {
-            let rows = if r1 == 8 { !0u64 } else { (1u64 << (8 * r1)) - 1 } & !((1u64 << (8 * r0)) - 1);
-            t[r0][r1] = quads_of_rows(rows);
-            r1 += 1;
+    let mut lo = 0;
+    while lo < 2 {
+        let mut hi = lo;
+        while hi <= 8 {
+            let by_rows = if rows {
+                run(8 * lo as u32, 8 * hi as u32)
+            } else {
+                run(lo as u32, hi as u32) * 0x0101_0101_0101_0101
+            };
+            t[lo][hi] = quads_of_rows(by_rows);
+            hi += 1;
         }
-        r0 += 1;
+        lo += 1;
     }
     t
-};
+}
 
 /// The masks of `rows` rows of eight columns (byte r: row r, bit c: column c, within
 /// `window`): a column is covered where no edge value k[i] + c·sx[i] + r·dk[i] is negative,
