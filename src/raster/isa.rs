@@ -32,7 +32,7 @@ impl Isa {
     pub const BASELINE: Isa = Isa(Kind::Baseline);
 
     /// AVX2 if this CPU has it, with the integer extensions the AVX2 forms are compiled with
-    /// as well (`AVX2_FEATURES`: BMI1, BMI2, LZCNT and POPCNT, which every CPU with AVX2
+    /// as well (`avx2_detected`: BMI1, BMI2, LZCNT and POPCNT, which every CPU with AVX2
     /// that this project knows of has).
     pub fn avx2() -> Option<Isa> {
         #[cfg(target_arch = "x86_64")]

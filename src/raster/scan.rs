@@ -531,10 +531,11 @@ impl<'a> QuadSetup<'a> {
     }
 }
 
-/// A tile's depth and colour buffers as arrays of `TILE_PIXELS`, taken out of the tile for
-/// `block_quads` (whose configuration has both): checked and converted once, not at every
-/// triangle (the two buffers' presence and lengths were ~16 instructions an entry of the
-/// tile's loop). While taken, the tile has neither; `put_back` returns them.
+/// A tile's depth and colour buffers as arrays of `TILE_PIXELS`, for `block_quads` (whose
+/// configuration has both): taken out of the tile for a tile's walk over its records
+/// (`take`), so that they are checked and converted once, not at every triangle (the two
+/// buffers' presence and lengths were ~16 instructions an entry of that walk), or borrowed
+/// for one triangle (`borrow`). While taken, the tile has neither; `put_back` returns them.
 pub(crate) struct QuadBuffers<'t> {
     depth: &'t mut [f32; TILE_PIXELS],
     color: &'t mut [[f32; 4]; TILE_PIXELS],

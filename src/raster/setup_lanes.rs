@@ -369,7 +369,8 @@ impl<const V: usize> Fours<V> {
 /// below).
 ///
 /// # Safety
-/// The CPU has AVX2, and `slots` holds exactly as many records as `f` has live lanes.
+/// The CPU has AVX2 and the features the AVX2 forms are compiled with (`isa::avx2_detected`),
+/// and `slots` holds exactly as many records as `f` has live lanes.
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]
