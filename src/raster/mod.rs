@@ -124,6 +124,7 @@ fn prefetch_whole<T>(p: &T) {
 /// the next tile's, in the framebuffer's tile-major layout of equal tile buffers — a few
 /// lines a step (`step`). (Addresses past this tile's slice are only ever prefetched, never
 /// read.)
+#[derive(Clone, Copy)]
 struct NextTile {
     at: *const u8,
     end: *const u8,
@@ -199,16 +200,22 @@ fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     // The tile's buffers for small records, taken out of the tile for the walk (checked once,
     // `scan::QuadBuffers`) and put back around any other entry.
     let mut bufs = if tl.small { scan::QuadBuffers::take(tl.tile) } else { None };
+    // The tile's rectangle as a value (read through the reference, it was loaded again at
+    // every entry).
+    let r = *tl.r;
+    // The next tile's prefetch state as values too (the tile's caller does not read it
+    // after).
+    let mut ahead = [*tl.ahead[0], *tl.ahead[1]];
     for (k, &(b, e)) in list.iter().enumerate() {
         if let Some(&(nb, next)) = list.get(k + 4) {
             nb.records.prefetch(next, tl.record_bytes);
         }
-        tl.ahead[0].step::<4>();
-        tl.ahead[1].step::<1>();
+        ahead[0].step::<4>();
+        ahead[1].step::<1>();
         if let Some(q) = &mut bufs
             && e & KIND == RECORD
             && let Record::Tri(rec) = b.records.get(e)
-            && scan::small_record_body::<V, FS, AVX2>(q, tl.r, rec, tl.state, fs, tl.masks)
+            && scan::small_record_body::<V, FS, AVX2>(q, &r, rec, tl.state, fs, tl.masks)
         {
             continue;
         }

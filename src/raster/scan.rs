@@ -31,6 +31,7 @@ pub fn clamp_depth(v: f64) -> f32 {
     (if v < 1.0 { v } else { 1.0 }) as f32
 }
 
+#[derive(Clone, Copy)]
 pub(crate) struct TileRect {
     pub x0: i64,
     pub y0: i64,
