@@ -499,8 +499,7 @@ impl<const V: usize> TriRecord<V> {
         // the rows' signs straight into quad order, cut to the box by the windows' tables.
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
-            let (c0, c1, r0, r1) = ((x0 - xb) as usize, (x1 - xb) as usize, (y0 - yb) as usize, (y1 - yb) as usize);
-            let window = QUAD_COLUMNS[c0 & 1][c1 & 15] & QUAD_ROWS[r0 & 1][r1 & 15];
+            let window = quad_window([x0, y0, x1, y1], xb, yb);
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
             return unsafe { block_avx2(&self.xy, px, py) }.map(|cov| cov & window);
@@ -549,15 +548,27 @@ pub const fn quads_of_rows(rows: u64) -> u64 {
     spread(rows & EVEN_ROWS) | spread((rows >> 8) & EVEN_ROWS) << 2
 }
 
+/// The box [x0, x1) × [y0, y1)'s pixels in the block from (xb, yb) (x0 − xb and y0 − yb 0 or
+/// 1, x1 − xb and y1 − yb at most 8), in quad order: the AVX2 block masks' window.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[inline(always)]
+fn quad_window([x0, y0, x1, y1]: [i64; 4], xb: i64, yb: i64) -> u64 {
+    let (c0, c1, r0, r1) = ((x0 - xb) as usize, (x1 - xb) as usize, (y0 - yb) as usize, (y1 - yb) as usize);
+    QUAD_COLUMNS[c0 & 1][c1 & 15] & QUAD_ROWS[r0 & 1][r1 & 15]
+}
+
 /// The columns c0 … c1 − 1 (c0 ∈ {0, 1}, c1 ≤ 8) of every row of a block, in quad order
-/// (`quads_of_rows`): `block_mask`'s window.
+/// (`quads_of_rows`).
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 static QUAD_COLUMNS: [[u64; 16]; 2] = window_table(false);
 
 /// The rows r0 … r1 − 1 (r0 ∈ {0, 1}, r1 ≤ 8) of a block, in quad order.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 static QUAD_ROWS: [[u64; 16]; 2] = window_table(true);
 
 /// `QUAD_COLUMNS` (`rows` false) or `QUAD_ROWS`: entry [lo][hi] the run lo … hi − 1 of the
 /// block's columns in every row, or of its rows whole.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 const fn window_table(rows: bool) -> [[u64; 16]; 2] {
     // The bits lo … hi − 1 of a u64 (hi ≤ 64).
     const fn run(lo: u32, hi: u32) -> u64 {
@@ -988,8 +999,7 @@ impl TriGeom {
         let (k, sx, dk) = self.edge_lanes(xb * SUB + HALF, yb * SUB + HALF, rows)?;
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
-            let (c0, r0) = ((x0 - xb) as usize, (y0 - yb) as usize);
-            let window = QUAD_COLUMNS[c0 & 1][n as usize & 15] & QUAD_ROWS[r0 & 1][rows as usize & 15];
+            let window = quad_window([x0, y0, x1, y1], xb, yb);
             // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
             // CPU has it (raster::isa).
             return Some(unsafe { quads_avx2(k, sx, dk) } & window);
