@@ -240,6 +240,35 @@ fn chunkings_give_identical_bytes() {
     assert!(render(Exec::Serial) == one);
 }
 
+/// A triangle whose vertices all have w = 1 (an orthographic projection) is drawn without its
+/// 1/w plane (`scan::block_quads`' `AFFINE`): the same bits as the same triangles with every
+/// clip coordinate doubled (w = 2, the same window coordinates and varyings exactly, since
+/// halving is exact), which take the perspective-correct path.
+#[test]
+fn orthographic_triangles_match_the_perspective_path() {
+    let (w, h) = (320, 200);
+    let mut rng = TestRng(11);
+    let mut v: Vec<([f32; 4], f32)> = vec![];
+    for _ in 0..4000 {
+        let (x, y, z) = (rng.f() * 1.9 - 0.95, rng.f() * 1.9 - 0.95, rng.f() * 1.8 - 0.9);
+        let (dx, dy) = (0.01 + rng.f() * 0.04, 0.01 + rng.f() * 0.06);
+        v.extend([([x, y, z, 1.0], rng.f()), ([x + dx, y, z, 1.0], rng.f()), ([x, y + dy, z, 1.0], rng.f())]);
+    }
+    let idx: Vec<u32> = (0..v.len() as u32).collect();
+    let render = |v: &[([f32; 4], f32)]| {
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        draw(&mut fb, &st, &ClipVs, &AttrFs, v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
+        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
+        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+    };
+    let ortho = render(&v);
+    let doubled: Vec<([f32; 4], f32)> = v.iter().map(|&(p, a)| (p.map(|c| 2.0 * c), a)).collect();
+    let drawn = ortho.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
+    assert!(drawn > w * h / 4, "{drawn} pixels drawn");
+    assert!(render(&doubled) == ortho, "w = 1 and w = 2 differ");
+}
+
 #[test]
 fn threads_give_identical_bytes() {
     let (w, h) = (300, 200);

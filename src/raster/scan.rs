@@ -629,9 +629,20 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     state: &RasterState,
 ) {
     let write = state.depth_write;
+    // A triangle whose 1/w plane is the constant 1 (its vertices' w all 1: an orthographic
+    // projection, or none) has w = 1 at every centre, exactly (`Plane::at`'s 1 + ±0 + ±0),
+    // so each varying is its plane's value times 1: the same bits without the 1/w plane,
+    // the division and the products (`block_quads`' `AFFINE`).
+    // (Tested on the bits, ±0 alike: three float compares were three instructions more.)
+    let w = tri.inv_w;
+    let affine = w.c.to_bits() == 1f64.to_bits() && (w.dx.to_bits() | w.dy.to_bits()) << 1 == 0;
     macro_rules! quads {
         ($test:expr) => {
-            block_quads::<V, FS, AVX2>(bufs, r, tri, planes, fs, masks, blk, write, $test)
+            if affine {
+                block_quads::<V, FS, AVX2, true>(bufs, r, tri, planes, fs, masks, blk, write, $test)
+            } else {
+                block_quads::<V, FS, AVX2, false>(bufs, r, tri, planes, fs, masks, blk, write, $test)
+            }
         };
     }
     use super::state::CompareFunc as F;
@@ -720,7 +731,7 @@ struct Block {
 /// the depth function as `test` (`CompareFunc::test4`'s for that function): what `shade_quad`
 /// does, quad for quad, without deciding the state again at each one.
 #[inline(always)]
-fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
+fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AFFINE: bool>(
     bufs: &mut QuadBuffers,
     r: &TileRect,
     tri: QuadSetup<'_>,
@@ -790,8 +801,12 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
             q[TILE] = p[2];
             q[TILE + 1] = p[3];
         }
-        let inv_w = w_plane.at4(rx, ry);
-        let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
+        let (inv_w, w) = if AFFINE {
+            ([1.0; 4], [1.0; 4])
+        } else {
+            let inv_w = w_plane.at4(rx, ry);
+            (inv_w, [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]])
+        };
         let ip = Interpolant::new(planes.get(), *rx, *ry, w, masks);
         let quad = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, ip);
         let lanes_alive = [alive & 1 != 0, alive & 2 != 0, alive & 4 != 0, alive & 8 != 0];
