@@ -170,15 +170,17 @@ fn top_left_rule_on_a_shared_diagonal() {
     assert_eq!(s, want);
 }
 
-/// The inner loops' two instruction sets (raster::isa: SSE2 and AVX2) give the same bytes: a
-/// random scene with depth and stencil, shaded late and early, and a shared-vertex grid of
-/// small triangles drawn depth-only with polygon offset (the shadow pass's paths).
+/// The inner loops' instruction sets (raster::isa: SSE2, AVX2 and AVX-512, those the CPU has)
+/// give the same bytes: a random scene with depth and stencil, shaded late and early, and a
+/// shared-vertex grid of small triangles drawn depth-only with polygon offset (the shadow
+/// pass's paths).
 #[test]
 fn instruction_sets_give_identical_bytes() {
-    let Some(avx2) = isa::Isa::avx2() else {
+    let sets = isa::Isa::available();
+    if sets.len() < 2 {
         eprintln!("skipped: this CPU has no AVX2, so there is one instruction set only");
         return;
-    };
+    }
     let (w, h) = (300, 200);
     let mut rng = TestRng(7);
     let v: Vec<[f32; 4]> = (0..3000).map(|_| [rng.f() * 300.0, rng.f() * 200.0, rng.f(), rng.f()]).collect();
@@ -203,7 +205,9 @@ fn instruction_sets_give_identical_bytes() {
         })
     };
     let base = render(isa::Isa::BASELINE);
-    assert!(render(avx2) == base, "AVX2 and the baseline differ");
+    for isa in &sets[1..] {
+        assert!(render(*isa) == base, "{} and the baseline differ", isa.name());
+    }
     // The scene is not trivial: both draws wrote depth.
     assert!(base.1.iter().any(|&d| d != 1f32.to_bits()) && base.3.iter().any(|&d| d != 1f32.to_bits()));
 }

@@ -226,10 +226,18 @@ fn isa_environment_variable() {
     let (json, _, base_png) = run("baseline");
     assert!(json.contains("\"isa\": \"baseline\"") && json.contains("\"threads\": "), "{json}");
     let (json, err, png) = run("sse9");
-    assert!(err.contains("PRTREF_ISA=\"sse9\" is neither baseline nor avx2"), "{err}");
-    let best = if prtref::raster::isa::Isa::avx2().is_some() { "avx2" } else { "baseline" };
+    assert!(err.contains("PRTREF_ISA=\"sse9\" is not baseline, avx2 or avx512"), "{err}");
+    let best = prtref::raster::isa::Isa::best().name();
     assert!(json.contains(&format!("\"isa\": \"{best}\"")), "{json}");
     assert_eq!(std::fs::read(&png).unwrap(), std::fs::read(&base_png).unwrap(), "the instruction sets' images differ");
+    // Each set by name: the one asked for where the CPU has it, else the best, with a word.
+    for (name, isa) in [("avx2", prtref::raster::isa::Isa::avx2()), ("avx512", prtref::raster::isa::Isa::avx512())] {
+        let (json, err, png) = run(name);
+        let used = isa.map_or(best, |i| i.name());
+        assert!(json.contains(&format!("\"isa\": \"{used}\"")), "{name}: {json}");
+        assert_eq!(isa.is_none(), err.contains(&format!("PRTREF_ISA={name}, but this CPU lacks it")), "{name}: {err}");
+        assert_eq!(std::fs::read(&png).unwrap(), std::fs::read(&base_png).unwrap(), "{name}'s image differs");
+    }
 }
 
 #[test]
@@ -303,14 +311,16 @@ fn golden_bookshelf_and_demo() {
 }
 
 /// The demo scene (SH, PCF shadow map, specular, the bookshelf's texture) gives the same
-/// frame, 8-bit and float, with the inner loops in AVX2 and in the baseline (raster::isa).
+/// frame, 8-bit and float, with the inner loops in each instruction set the CPU has: AVX-512,
+/// AVX2 and the baseline (raster::isa).
 #[test]
 fn instruction_sets_give_identical_frames() {
     use prtref::raster::isa::Isa;
-    let Some(avx2) = Isa::avx2() else {
+    let sets = Isa::available();
+    if sets.len() < 2 {
         eprintln!("skipped: this CPU has no AVX2, so there is one instruction set only");
         return;
-    };
+    }
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let s = Scene::load(&models.join("demo.toml")).unwrap();
     let (transfer, _) = render::load_or_precompute(&s, &tmp("isa-demo")).unwrap();
@@ -322,7 +332,9 @@ fn instruction_sets_give_identical_frames() {
         })
     };
     let base = frame(Isa::BASELINE);
-    assert!(frame(avx2) == base, "the demo frame differs between AVX2 and the baseline");
+    for isa in &sets[1..] {
+        assert!(frame(*isa) == base, "the demo frame differs between {} and the baseline", isa.name());
+    }
 }
 
 #[test]

@@ -252,6 +252,18 @@ unsafe fn records_tile_avx2<const V: usize, FS: FragmentShader<V>>(
     records_tile_body::<V, FS, true>(tl, fs, other)
 }
 
+/// `records_tile_avx2` compiled with AVX-512 as well (raster::isa).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
+#[inline(never)]
+unsafe fn records_tile_avx512<const V: usize, FS: FragmentShader<V>>(
+    tl: &mut RecordsTile<'_, '_, V>,
+    fs: &FS,
+    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
+) {
+    records_tile_body::<V, FS, true>(tl, fs, other)
+}
+
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
 /// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
@@ -1141,6 +1153,12 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
                 state,
                 masks,
             };
+            #[cfg(target_arch = "x86_64")]
+            if isa.is_avx512() {
+                // SAFETY: an `Isa` says AVX-512 only where the CPU has it.
+                unsafe { records_tile_avx512(&mut tl, fs, &other) };
+                return;
+            }
             #[cfg(target_arch = "x86_64")]
             if isa.is_avx2() {
                 // SAFETY: an `Isa` says AVX2 only where the CPU has it.

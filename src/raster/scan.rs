@@ -188,6 +188,12 @@ pub(crate) fn raster_triangle_with<const V: usize, FS: FragmentShader<V>>(
     masks: VaryingMasks,
 ) {
     #[cfg(target_arch = "x86_64")]
+    if isa.is_avx512() {
+        // SAFETY: an `Isa` says AVX-512 only where the CPU has it.
+        unsafe { raster_triangle_avx512(tile, r, tri, planes, state, fs, masks) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
         unsafe { raster_triangle_avx2(tile, r, tri, planes, state, fs, masks) };
@@ -230,6 +236,13 @@ raster_triangle_for!(
     #[inline(never)]
     raster_triangle_avx2
 );
+raster_triangle_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
+    #[inline(never)]
+    raster_triangle_avx512
+);
 
 /// A lane-setup record (`TriRecord`) drawn straight into its tile when it is the common small
 /// case — its box in the tile inside one block of 4×4 quads, the triangle at most
@@ -250,6 +263,11 @@ pub(crate) fn raster_small_record<const V: usize, FS: FragmentShader<V>>(
     fs: &FS,
     masks: VaryingMasks,
 ) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if isa.is_avx512() {
+        // SAFETY: an `Isa` says AVX-512 only where the CPU has it.
+        return unsafe { small_record_avx512(tile, r, rec, state, fs, masks) };
+    }
     #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
@@ -287,6 +305,13 @@ small_record_for!(
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     #[inline(never)]
     small_record_avx2
+);
+small_record_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
+    #[inline(never)]
+    small_record_avx512
 );
 
 #[inline(always)]

@@ -465,6 +465,11 @@ pub(super) fn assemble_fours<const V: usize, VS: VertexShader<V>>(
     out: &mut Assembled<V>,
 ) -> usize {
     #[cfg(target_arch = "x86_64")]
+    if isa.is_avx512() {
+        // SAFETY: an `Isa` says AVX-512 only where the CPU has it.
+        return unsafe { assemble_fours_avx512(vs, vertices, idx, first_no, state, clamp, read, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
     if isa.is_avx2() {
         // SAFETY: an `Isa` says AVX2 only where the CPU has it.
         return unsafe { assemble_fours_avx2(vs, vertices, idx, first_no, state, clamp, read, out) };
@@ -502,6 +507,13 @@ assemble_fours_for!(
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     #[inline(never)]
     assemble_fours_avx2
+);
+assemble_fours_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
+    #[inline(never)]
+    assemble_fours_avx512
 );
 
 #[inline(always)]
