@@ -79,6 +79,42 @@ unsafe fn pick_avx2(a: &[L; 3], m: &[M; 3]) -> L {
     }
 }
 
+/// Four rows of four f32 (row l: triangle l's) as four columns of f64 lanes: column c lane l
+/// is `r[l][c] as f64` (exact). On AVX2, a 4 × 4 transpose in registers (`rows4_avx2`):
+/// written lane by lane, the AVX-512 copy loaded each column with a gather, which took a
+/// sixth of a draw of (a).
+#[inline(always)]
+fn rows4<const AVX2: bool>(r: [&[f32; 4]; 4]) -> [L; 4] {
+    #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+    if AVX2 {
+        // SAFETY: `AVX2` is true only in code compiled for AVX2, which runs only where the
+        // CPU has it (raster::isa), and in the tests, which ask `Isa::avx2`.
+        return unsafe { rows4_avx2(r) };
+    }
+    std::array::from_fn(|c| lanes(|l| r[l][c] as f64))
+}
+
+/// `rows4` by `_MM_TRANSPOSE4_PS`'s shuffles and four exact conversions to f64.
+#[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+#[inline]
+unsafe fn rows4_avx2(r: [&[f32; 4]; 4]) -> [L; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: each row is four f32, read unaligned; the columns are stored into local arrays
+    // of four f64.
+    unsafe {
+        let [a, b, c, d] = r.map(|r| _mm_loadu_ps(r.as_ptr()));
+        let (t0, t1) = (_mm_unpacklo_ps(a, b), _mm_unpacklo_ps(c, d));
+        let (t2, t3) = (_mm_unpackhi_ps(a, b), _mm_unpackhi_ps(c, d));
+        let cols = [_mm_movelh_ps(t0, t1), _mm_movehl_ps(t1, t0), _mm_movelh_ps(t2, t3), _mm_movehl_ps(t3, t2)];
+        cols.map(|c| {
+            let mut out = [0.0; 4];
+            _mm256_storeu_pd(out.as_mut_ptr(), _mm256_cvtps_pd(c));
+            out
+        })
+    }
+}
+
 /// A snapped coordinate of the lanes (an integer below 2^25 in magnitude) as i32.
 #[inline(always)]
 fn exact_i32(x: f64) -> i32 {
@@ -124,8 +160,8 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     let mut refuse = [false; 4];
     let mut dead = [false; 4];
     for j in 0..3 {
-        let p = |c: usize| lanes(|l| o[l][j].position[c] as f64);
-        let (px, py, pz, pw) = (p(0), p(1), p(2), p(3));
+        let [px, py, pz, pw] =
+            rows4::<AVX2>([&o[0][j].position, &o[1][j].position, &o[2][j].position, &o[3][j].position]);
         // Not finite (c·0 is 0 for a finite c, NaN otherwise), or outcode not 0: some plane
         // distance below zero (`clip::outcode`'s test on the same f64 sums).
         let zero = lanes(|l| px[l] * 0.0 + py[l] * 0.0 + pz[l] * 0.0 + pw[l] * 0.0);
@@ -272,11 +308,36 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     // The varyings' planes, each varying's four triangles in lanes (`PlaneSource::fill`'s
     // operations per lane: f/w at the canonical vertices, then `plane_of`'s in its order).
     // A varying the fragment shader does not read has no plane.
+    // Each varying at the three vertices in lanes: four varyings at a time by `rows4`, for
+    // each group of four that holds one the shader reads (the last group ends at the last
+    // varying, overlapping the one before).
+    let mut vals = [[[0f64; 4]; 3]; V];
+    if V >= 4 {
+        for g in 0..V.div_ceil(4) {
+            let at = (4 * g).min(V - 4);
+            if read >> at & 0xf == 0 {
+                continue;
+            }
+            let rows = |j: usize| {
+                rows4::<AVX2>(std::array::from_fn(|l| {
+                    let r: &[f32; 4] = o[l][j].varyings[at..at + 4].try_into().expect("four varyings");
+                    r
+                }))
+            };
+            let (r0, r1, r2) = (rows(0), rows(1), rows(2));
+            for i in 0..4 {
+                vals[at + i] = [r0[i], r1[i], r2[i]];
+            }
+        }
+    } else {
+        for k in 0..V {
+            vals[k] = std::array::from_fn(|j| lanes(|l| o[l][j].varyings[k] as f64));
+        }
+    }
     let mut var = [[[0f64; 4]; 3]; V];
     for k in 0..V {
         if read & (1 << k) != 0 {
-            let v = |j: usize| lanes(|l| o[l][j].varyings[k] as f64);
-            let sv = [v(0), v(1), v(2)];
+            let sv = vals[k];
             let f = |j: usize| {
                 let p = pick(&sv, j);
                 lanes(|l| p[l] * w[j][l])
@@ -661,6 +722,91 @@ mod tests {
     /// (plain Rust), on x86-64 only where the CPU has AVX2 (`pick_avx2`'s blends).
     fn avx2_copy_runs_here() -> bool {
         cfg!(any(not(target_arch = "x86_64"), feature = "portable-lanes")) || crate::raster::isa::Isa::avx2().is_some()
+    }
+
+    /// The varyings' lanes for other counts than `lanes_are_the_scalar_setup`'s four: fewer
+    /// than four (each varying gathered lane by lane), and 6, 9 and 15 (four at a time by
+    /// `rows4`, the last group overlapping the one before), with every read mask's kind —
+    /// all, none, single varyings in the last group, random — give the one-triangle path's
+    /// records, bit for bit, in every copy the CPU runs (the baseline's, the AVX2 source's,
+    /// and that source compiled for AVX-512).
+    #[test]
+    fn lanes_take_every_varying_count() {
+        fn check<const V: usize>(seed: u64) -> usize {
+            struct Sink<const V: usize>(Vec<TriRecord<V>>);
+            impl<const V: usize> FourSink<V> for Sink<V> {
+                fn take(&mut self, f: &Fours<V>) {
+                    self.0.extend(f.records());
+                }
+            }
+            let mut s = seed;
+            let mut rnd = move || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let vp = Viewport { x: 0.0, y: 0.0, width: 640.0, height: 360.0 };
+            let clamp = [0, 0, 640, 360];
+            let mut drawn = 0;
+            for case in 0..600 {
+                let all = (1u64 << V) - 1;
+                let read = [all, 0, 1 << (V - 1), (1 << (V - 1)) | 1, (rnd() * all as f64) as u64][case % 5];
+                let flat = if case % 3 == 0 { 1 << (V / 2) } else { 0 };
+                let o: [[VsOut<V>; 3]; 4] = std::array::from_fn(|_| {
+                    let (cx, cy, w) = (rnd() * 1.8 - 0.9, rnd() * 1.8 - 0.9, 0.5 + rnd() * 2.0);
+                    std::array::from_fn(|_| VsOut {
+                        position: [
+                            ((cx + (rnd() - 0.5) * 0.1) * w) as f32,
+                            ((cy + (rnd() - 0.5) * 0.1) * w) as f32,
+                            ((rnd() * 2.0 - 1.0) * w) as f32,
+                            w as f32,
+                        ],
+                        varyings: std::array::from_fn(|_| (rnd() * 4.0 - 2.0) as f32),
+                    })
+                });
+                let want: Vec<_> =
+                    o.iter().filter_map(|t| scalar(t, &vp, CullFace::None, FrontFace::Ccw, clamp, flat)).collect();
+                drawn += want.len();
+                // The baseline's copy, the AVX2 source's, and that source compiled for AVX-512.
+                for copy in 0..3 {
+                    let mut got = Sink(Vec::new());
+                    let (cull, ff) = (CullFace::None, FrontFace::Ccw);
+                    let ok = match copy {
+                        0 => setup4::<V, false>(&o, &vp, cull, ff, clamp, flat, read, &mut got),
+                        1 if avx2_copy_runs_here() => setup4::<V, true>(&o, &vp, cull, ff, clamp, flat, read, &mut got),
+                        #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
+                        2 if crate::raster::isa::Isa::avx512().is_some() => {
+                            #[target_feature(
+                                enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd"
+                            )]
+                            fn setup4_avx512<const V: usize>(
+                                o: &[[VsOut<V>; 3]; 4],
+                                vp: &Viewport,
+                                clamp: [i64; 4],
+                                flat: u64,
+                                read: u64,
+                                sink: &mut impl FourSink<V>,
+                            ) -> bool {
+                                setup4::<V, true>(o, vp, CullFace::None, FrontFace::Ccw, clamp, flat, read, sink)
+                            }
+                            // SAFETY: the CPU has AVX-512 and the AVX2 set (`Isa::avx512`).
+                            unsafe { setup4_avx512(&o, &vp, clamp, flat, read, &mut got) }
+                        }
+                        _ => continue,
+                    };
+                    assert!(ok, "V = {V}, case {case}: refused");
+                    assert_eq!(got.0.len(), want.len(), "V = {V}, case {case}: records");
+                    for (g, w) in got.0.iter().zip(&want) {
+                        assert_eq!(bits(g, read), bits(w, read), "V = {V}, case {case}, copy {copy}");
+                    }
+                }
+            }
+            drawn
+        }
+        for drawn in [check::<1>(1), check::<3>(2), check::<6>(3), check::<9>(4), check::<15>(5)] {
+            assert!(drawn > 2000, "{drawn} drawn");
+        }
     }
 
     /// Every lane's record is the one-triangle path's, bit for bit, over random small, large,
