@@ -232,37 +232,39 @@ fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     }
 }
 
-#[inline(never)]
-fn records_tile_baseline<const V: usize, FS: FragmentShader<V>>(
-    tl: &mut RecordsTile<'_, '_, V>,
-    fs: &FS,
-    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
-) {
-    records_tile_body::<V, FS, false>(tl, fs, other)
+/// The compilations of `records_tile_body`, one per instruction set (raster::isa).
+macro_rules! records_tile_for {
+    ($avx2:literal, $(#[$attr:meta])* $name:ident) => {
+        $(#[$attr])*
+        fn $name<const V: usize, FS: FragmentShader<V>>(
+            tl: &mut RecordsTile<'_, '_, V>,
+            fs: &FS,
+            other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
+        ) {
+            records_tile_body::<V, FS, $avx2>(tl, fs, other)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-#[inline(never)]
-unsafe fn records_tile_avx2<const V: usize, FS: FragmentShader<V>>(
-    tl: &mut RecordsTile<'_, '_, V>,
-    fs: &FS,
-    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
-) {
-    records_tile_body::<V, FS, true>(tl, fs, other)
-}
-
-/// `records_tile_avx2` compiled with AVX-512 as well (raster::isa).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
-#[inline(never)]
-unsafe fn records_tile_avx512<const V: usize, FS: FragmentShader<V>>(
-    tl: &mut RecordsTile<'_, '_, V>,
-    fs: &FS,
-    other: &impl Fn(&mut target::TileMut, &Batch<V>, u32),
-) {
-    records_tile_body::<V, FS, true>(tl, fs, other)
-}
+records_tile_for!(
+    false,
+    #[inline(never)]
+    records_tile_baseline
+);
+records_tile_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+    #[inline(never)]
+    records_tile_avx2
+);
+records_tile_for!(
+    true,
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl,avx512bw,avx512dq,avx512cd")]
+    #[inline(never)]
+    records_tile_avx512
+);
 
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
