@@ -658,7 +658,8 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     // projection, or none) has w = 1 at every centre, exactly (`Plane::at`'s 1 + ±0 + ±0),
     // so each varying is its plane's value times 1: the same bits without the 1/w plane,
     // the division and the products (`block_quads`' `AFFINE`).
-    // (Tested on the bits, ±0 alike: three float compares were three instructions more.)
+    // (Tested on the bits, ±0 alike: as three float compares, ~2 instructions an entry more,
+    // 102.85 against 102.63 M a draw of (a).)
     let w = tri.inv_w;
     let affine = w.c.to_bits() == 1f64.to_bits() && (w.dx.to_bits() | w.dy.to_bits()) << 1 == 0;
     macro_rules! quads {
@@ -754,7 +755,9 @@ struct Block {
 /// `shade_quad` for every quad of `blk`, in the configuration where the depth test alone
 /// decides (no stencil, no discard, a depth and a colour buffer, every channel written), with
 /// the depth function as `test` (`CompareFunc::test4`'s for that function): what `shade_quad`
-/// does, quad for quad, without deciding the state again at each one.
+/// does, quad for quad, without deciding the state again at each one. `AFFINE`: the
+/// triangle's 1/w plane is exactly the constant 1 (`block_quads_for`), so w = 1 at every
+/// lane and the 1/w plane is not evaluated.
 #[inline(always)]
 fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AFFINE: bool>(
     bufs: &mut QuadBuffers,

@@ -305,9 +305,6 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     let zp = plane(pick(&zw, 0), pick(&zw, 1), pick(&zw, 2));
     let w = [pick(&iw, 0), pick(&iw, 1), pick(&iw, 2)];
     let wp = plane(w[0], w[1], w[2]);
-    // The varyings' planes, each varying's four triangles in lanes (`PlaneSource::fill`'s
-    // operations per lane: f/w at the canonical vertices, then `plane_of`'s in its order).
-    // A varying the fragment shader does not read has no plane.
     // Each varying at the three vertices in lanes: four varyings at a time by `rows4`, for
     // each group of four that holds one the shader reads (the last group ends at the last
     // varying, overlapping the one before).
@@ -331,9 +328,14 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         }
     } else {
         for k in 0..V {
-            vals[k] = std::array::from_fn(|j| lanes(|l| o[l][j].varyings[k] as f64));
+            if read & (1 << k) != 0 {
+                vals[k] = std::array::from_fn(|j| lanes(|l| o[l][j].varyings[k] as f64));
+            }
         }
     }
+    // The varyings' planes, each varying's four triangles in lanes (`PlaneSource::fill`'s
+    // operations per lane: f/w at the canonical vertices, then `plane_of`'s in its order).
+    // A varying the fragment shader does not read has no plane.
     let mut var = [[[0f64; 4]; 3]; V];
     for k in 0..V {
         if read & (1 << k) != 0 {
