@@ -11,7 +11,7 @@
 //! AVX-512 feature set brings FMA with it, and the source calls no `mul_add`. Reductions are
 //! never reordered (no fast-math), and every path's code is the same Rust source compiled per
 //! set. Tests draw with each and compare bytes; CI runs the golden images again with
-//! `PRTREF_ISA=avx2` and `PRTREF_ISA=baseline`.
+//! `PRTREF_ISA=baseline`.
 
 use std::cell::Cell;
 use std::sync::OnceLock;
