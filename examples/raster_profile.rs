@@ -18,6 +18,9 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let which = args.next().unwrap_or_else(|| "c".into());
     let n: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1);
+    // A third argument `par`: the draws on rayon's pool (RAYON_NUM_THREADS threads), as the
+    // criterion bench runs them, instead of on this thread alone.
+    let exec = if args.next().as_deref() == Some("par") { Exec::Parallel } else { Exec::Serial };
     let (w, h) = (1280usize, 720usize);
     let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
     let t = std::time::Instant::now();
@@ -27,7 +30,7 @@ fn main() {
             let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
             for _ in 0..n {
                 fb.clear_depth(1.0);
-                draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, Exec::Serial).unwrap();
+                draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, exec).unwrap();
             }
         }
         "b" => {
@@ -36,7 +39,7 @@ fn main() {
             let (qv, qi) = quad(0.0);
             for _ in 0..n {
                 fb.clear_depth(1.0);
-                draw(&mut fb, &st, &PassVs, &NoColor, &qv, &qi, Topology::Triangles, Exec::Serial).unwrap();
+                draw(&mut fb, &st, &PassVs, &NoColor, &qv, &qi, Topology::Triangles, exec).unwrap();
             }
         }
         "c" => {
@@ -46,7 +49,7 @@ fn main() {
             let (qv, qi) = quad(0.0);
             for _ in 0..n {
                 fb.clear_depth(1.0);
-                draw(&mut fb, &st, &PassVs, &fs, &qv, &qi, Topology::Triangles, Exec::Serial).unwrap();
+                draw(&mut fb, &st, &PassVs, &fs, &qv, &qi, Topology::Triangles, exec).unwrap();
             }
         }
         other => {

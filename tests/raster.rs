@@ -244,6 +244,48 @@ fn chunkings_give_identical_bytes() {
     assert!(render(Exec::Serial) == one);
 }
 
+/// Every triangle of this draw crosses the near plane and is clipped to a quadrilateral, two
+/// records: a chunk of 1,024 triangles (the smallest) makes 2,048, past its window of the
+/// draw's record arena (room for 1,152), and the rest go on in the chunk's `extra` records.
+/// Drawn in draws of 40 triangles (80 records, all in the window), the same bytes; with
+/// depth test ALWAYS, so that the last triangle over a pixel must be the last submitted.
+#[test]
+fn records_past_a_chunks_window_draw_in_order() {
+    let (w, h) = (256, 160);
+    let mut rng = TestRng(23);
+    let mut v: Vec<([f32; 4], f32)> = vec![];
+    for _ in 0..3000 {
+        let (x, y) = (rng.f() * 1.8 - 0.9, rng.f() * 1.8 - 0.9);
+        let (dx, dy) = (0.03 + rng.f() * 0.1, 0.03 + rng.f() * 0.1);
+        let a = rng.f();
+        // The third vertex behind the near plane (z < −w).
+        v.extend([([x, y, 0.5, 1.0], a), ([x + dx, y, 0.5, 1.0], a), ([x, y + dy, -3.0, 1.0], a)]);
+    }
+    let st = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
+    let read = |fb: &Framebuffer| {
+        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
+        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+    };
+    let whole = |exec: Exec| {
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        let idx: Vec<u32> = (0..v.len() as u32).collect();
+        let stats = draw(&mut fb, &st, &ClipVs, &AttrFs, &v, &idx, Topology::Triangles, exec).unwrap();
+        // (Two each, three for a few that also cross a side plane.)
+        assert!(stats.rasterized >= 2 * 3000, "each triangle clipped to two or more: {stats:?}");
+        read(&fb)
+    };
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+    for part in v.chunks(3 * 40) {
+        let idx: Vec<u32> = (0..part.len() as u32).collect();
+        draw(&mut fb, &st, &ClipVs, &AttrFs, part, &idx, Topology::Triangles, Exec::Serial).unwrap();
+    }
+    let parts = read(&fb);
+    let drawn = parts.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
+    assert!(drawn > w * h / 3, "{drawn} pixels drawn");
+    assert!(whole(Exec::Serial) == parts, "one draw and draws of 40 differ");
+    assert!(in_pool(2, || whole(Exec::Parallel)) == parts, "one draw on two threads and draws of 40 differ");
+}
+
 /// A triangle whose vertices all have w = 1 (an orthographic projection) is drawn without its
 /// 1/w plane (`scan::block_quads`' `AFFINE`): the same bits as the same triangles with every
 /// clip coordinate doubled (w = 2, the same window coordinates and varyings exactly, since

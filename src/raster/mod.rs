@@ -13,6 +13,7 @@
 //! submission order, and the bytes are the same for any thread count. The serial and parallel
 //! executions run the same per-tile code.
 
+mod arena;
 pub mod clip;
 pub mod fragment;
 pub mod isa;
@@ -169,7 +170,7 @@ struct RecordsTile<'a, 'b, const V: usize> {
     t: usize,
     /// Small records may be drawn straight to their quads (`scan::block_quads_apply`).
     small: bool,
-    batches: &'a [Batch<V>],
+    batches: &'a [Batch<'a, V>],
     record_bytes: usize,
     /// The next tile's colour and depth.
     ahead: [&'a mut NextTile; 2],
@@ -289,43 +290,58 @@ mod pool {
     }
     static POOL: Mutex<Pool> = Mutex::new(Pool { stacks: Vec::new(), len: 0 });
 
-    /// A vector returned earlier, with its capacity (empty, unless returned by `give_kept`),
-    /// or a new one.
+    /// A vector returned earlier, empty, with its capacity, or a new one.
     pub fn take<T: Send + 'static>() -> Vec<T> {
-        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-        let id = TypeId::of::<Vec<T>>();
-        let Some(b) = pool.stacks.iter_mut().find(|(t, _)| *t == id).and_then(|(_, s)| s.pop()) else {
-            return Vec::new();
-        };
-        pool.len -= 1;
-        *b.downcast::<Vec<T>>().expect("kept under its own type")
+        take_any::<Vec<T>>().unwrap_or_default()
     }
 
     /// Returns a vector's storage for a later `take` (its elements are dropped now).
     pub fn give<T: Send + 'static>(mut v: Vec<T>) {
         v.clear();
-        keep(v);
-    }
-
-    /// Returns a vector with its elements for a later `take`, which gets them back: storage
-    /// whose lines the next user need not write in full (`Records`).
-    pub fn give_kept<T: Copy + Send + 'static>(v: Vec<T>) {
-        keep(v);
-    }
-
-    fn keep<T: Send + 'static>(v: Vec<T>) {
-        if v.capacity() == 0 {
-            return;
+        if v.capacity() != 0 {
+            keep(v);
         }
+    }
+
+    /// A draw's record arena of at least `len` slots: a kept one (its slots hold an
+    /// earlier draw's records, or zeros), else a new zeroed one of exactly `len` (a kept one
+    /// too small is released: it is one contiguous array). None kept is taken for `len` 0.
+    pub fn take_arena<T: super::arena::Zeroable + Send + 'static>(len: usize) -> super::arena::HugeArray<T> {
+        if len == 0 {
+            return super::arena::HugeArray::zeroed(0);
+        }
+        match take_any::<super::arena::HugeArray<T>>() {
+            Some(a) if a.len() >= len => a,
+            _ => super::arena::HugeArray::zeroed(len),
+        }
+    }
+
+    /// Returns an arena with its contents for a later `take_arena`.
+    pub fn give_arena<T: super::arena::Zeroable + Send + 'static>(a: super::arena::HugeArray<T>) {
+        if !a.is_empty() {
+            keep(a);
+        }
+    }
+
+    /// The last buffer of type `B` kept, if any.
+    fn take_any<B: Send + 'static>() -> Option<B> {
+        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+        let id = TypeId::of::<B>();
+        let b = pool.stacks.iter_mut().find(|(t, _)| *t == id).and_then(|(_, s)| s.pop())?;
+        pool.len -= 1;
+        Some(*b.downcast::<B>().expect("kept under its own type"))
+    }
+
+    fn keep<B: Send + 'static>(b: B) {
         let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
         if pool.len >= POOL_MAX {
             return;
         }
         pool.len += 1;
-        let id = TypeId::of::<Vec<T>>();
+        let id = TypeId::of::<B>();
         match pool.stacks.iter_mut().find(|(t, _)| *t == id) {
-            Some((_, s)) => s.push(Box::new(v)),
-            None => pool.stacks.push((id, vec![Box::new(v)])),
+            Some((_, s)) => s.push(Box::new(b)),
+            None => pool.stacks.push((id, vec![Box::new(b)])),
         }
     }
 }
@@ -333,8 +349,8 @@ mod pool {
 /// A chunk of primitives with its per-tile lists in CSR form. A list entry is either a set-up
 /// record (`RECORD` | its kind | its index in `records`) or a triangle of the draw set up in
 /// the tile itself (its number in the index list: see `SETUP_IN_TILE_MAX_TILES`).
-struct Batch<const V: usize> {
-    records: Records<V>,
+struct Batch<'r, const V: usize> {
+    records: Records<'r, V>,
     non_finite: usize,
     /// Primitives binned (records and triangles set up in the tile).
     binned: usize,
@@ -348,11 +364,13 @@ const TILE_BITS: u32 = TILE.trailing_zeros();
 const _: () = assert!(1 << TILE_BITS == TILE);
 
 /// A tile-list entry with this bit set is a record in `Batch::records`; of a line (`LINE`),
-/// of a triangle too wide for a `TriRecord` (`WIDE`), else a `TriRecord`; the bits below
-/// `KIND` are its index in that kind's array.
+/// of a triangle too wide for a `TriRecord` (`WIDE`), a `TriRecord` past the chunk's window
+/// (both, `EXTRA`), else a `TriRecord` in the window; the bits below `KIND` are its index in
+/// that kind's array.
 const RECORD: u32 = 1 << 31;
 const LINE: u32 = 1 << 30;
 const WIDE: u32 = 1 << 29;
+const EXTRA: u32 = LINE | WIDE;
 const KIND: u32 = RECORD | LINE | WIDE;
 
 /// Triangles whose pixel box reaches at most this many tiles are binned by their box alone
@@ -445,7 +463,7 @@ impl Bins {
     }
 
     /// The chunk's per-tile lists (a counting sort: each list in submission order).
-    fn bin<const V: usize>(self, records: Records<V>, non_finite: usize) -> Batch<V> {
+    fn bin<const V: usize>(self, records: Records<'_, V>, non_finite: usize) -> Batch<'_, V> {
         let Bins { entries, boxes, counts: mut offsets, tx, ty } = self;
         for t in 0..tx * ty {
             offsets[t + 1] += offsets[t];
@@ -480,7 +498,7 @@ impl Bins {
     }
 }
 
-impl<const V: usize> Batch<V> {
+impl<const V: usize> Batch<'_, V> {
     #[inline]
     fn tile_list(&self, t: usize) -> &[u32] {
         &self.list[self.offsets[t] as usize..self.offsets[t + 1] as usize]
@@ -491,12 +509,16 @@ impl<const V: usize> Batch<V> {
 /// triangle's record is aligned to cache lines (`TriRecord`): it is read by a tile that did
 /// not write it, from memory; a 256-byte record at an 8-byte boundary spanned five lines
 /// instead of four ((a) 3–4 % faster aligned), and a `TriRecord` of four varyings is three.
-struct Records<const V: usize> {
-    /// The triangle records, `tris[..ntris]`: the slots past them hold an earlier draw's
-    /// records, kept so that a record can be written over one without writing the lines a
-    /// draw's tiles do not read (`push_record`).
-    tris: Vec<TriRecord<V>>,
+struct Records<'a, const V: usize> {
+    /// The chunk's window of the draw's record arena (`arena.rs`, in huge pages where the
+    /// kernel gives them): its records are `tris[..ntris]`; the slots past them hold an
+    /// earlier draw's records or zeros, kept so that a record can be written over one
+    /// without writing the lines a draw's tiles do not read (`push_record`).
+    tris: &'a mut [TriRecord<V>],
     ntris: usize,
+    /// Triangle records past the window's end (a chunk whose clipped triangles made more
+    /// than its room, or a draw that gave its chunks none), entries `LINE | WIDE`.
+    extra: Vec<TriRecord<V>>,
     wide: Vec<Tri<V>>,
     lines: Vec<Line<V>>,
 }
@@ -508,13 +530,14 @@ enum Record<'a, const V: usize> {
     Line(&'a Line<V>),
 }
 
-impl<const V: usize> Records<V> {
-    fn take() -> Records<V> {
-        Records { tris: pool::take(), ntris: 0, wide: pool::take(), lines: pool::take() }
+impl<'a, const V: usize> Records<'a, V> {
+    /// A chunk's records, first in its window of the draw's arena.
+    fn take(window: &'a mut [TriRecord<V>]) -> Records<'a, V> {
+        Records { tris: window, ntris: 0, extra: pool::take(), wide: pool::take(), lines: pool::take() }
     }
 
     fn give(self) {
-        pool::give_kept(self.tris);
+        pool::give(self.extra);
         pool::give(self.wide);
         pool::give(self.lines);
     }
@@ -530,26 +553,33 @@ impl<const V: usize> Records<V> {
         }
     }
 
-    /// Appends a triangle record and its list entry: over a kept slot, its header and its
-    /// first `planes` varyings' planes only (what the tiles read), or as a new element.
-    /// `tile` is its tile or `MANY` when known (`Bins::tiles4`), else None.
+    /// Appends a triangle record and its list entry: over a kept slot of the window, its
+    /// header and its first `planes` varyings' planes only (what the tiles read), or past the
+    /// window's end (`extra`). `tile` is its tile or `MANY` when known (`Bins::tiles4`), else
+    /// None.
     #[inline(always)]
     fn push_record(&mut self, r: TriRecord<V>, planes: usize, tile: Option<u32>, bins: &mut Bins) {
         let i = self.ntris;
+        let e = match self.tris.get_mut(i) {
+            Some(slot) => {
+                slot.set_from(&r, planes);
+                self.ntris = i + 1;
+                RECORD | i as u32
+            }
+            None => {
+                self.extra.push(r);
+                RECORD | EXTRA | (self.extra.len() - 1) as u32
+            }
+        };
         match tile {
-            Some(t) => bins.push_in(RECORD | i as u32, t, || r.bbox()),
-            None => bins.push(RECORD | i as u32, r.bbox()),
+            Some(t) => bins.push_in(e, t, || r.bbox()),
+            None => bins.push(e, r.bbox()),
         }
-        match self.tris.get_mut(i) {
-            Some(slot) => slot.set_from(&r, planes),
-            None => self.tris.push(r),
-        }
-        self.ntris = i + 1;
     }
 
     /// The drawn triangles of a four set up in lanes, and their list entries, written over
     /// kept slots by `setup_lanes::write_kept` (what `push_record` of each gives the tiles).
-    /// False, having written nothing, when there are not enough kept slots.
+    /// False, having written nothing, when the window has too few slots left.
     ///
     /// # Safety
     /// The CPU has AVX2.
@@ -574,12 +604,6 @@ impl<const V: usize> Records<V> {
         true
     }
 
-    /// Room for `n` more triangle records.
-    fn reserve_tris(&mut self, n: usize) {
-        let free = self.tris.len() - self.ntris;
-        self.tris.reserve(n.saturating_sub(free));
-    }
-
     /// Appends a line's record and its list entry.
     fn push_line(&mut self, l: Line<V>, bins: &mut Bins) {
         let small = |b: i64| b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
@@ -595,10 +619,12 @@ impl<const V: usize> Records<V> {
         let i = (e & !KIND) as usize;
         if e & (LINE | WIDE) == 0 {
             Record::Tri(&self.tris[i])
-        } else if e & LINE != 0 {
+        } else if e & WIDE == 0 {
             Record::Line(&self.lines[i])
-        } else {
+        } else if e & LINE == 0 {
             Record::Wide(&self.wide[i])
+        } else {
+            Record::Tri(&self.extra[i])
         }
     }
 
@@ -704,14 +730,14 @@ fn prepare<const V: usize>(o: &VsOut<V>, vp: &Viewport) -> PreVertex<V> {
 }
 
 /// Where assembly puts what it makes: records, and the list entries in submission order.
-struct Assembled<'a, const V: usize> {
-    records: &'a mut Records<V>,
+struct Assembled<'a, 'r, const V: usize> {
+    records: &'a mut Records<'r, V>,
     bins: &'a mut Bins,
     /// How many of a record's varyings' planes the tiles read (`TriRecord::planes_read`).
     planes: usize,
 }
 
-impl<const V: usize> Assembled<'_, V> {
+impl<const V: usize> Assembled<'_, '_, V> {
     #[inline(always)]
     fn push_tri(&mut self, t: Tri<V>) {
         self.records.push_tri(t, self.bins);
@@ -967,7 +993,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // tile's primitives inside one chunk-sized array keeps the scan's reads in cache. Chunks
     // of 1,024 to 4,096 primitives, at least four a thread where the draw has that many:
     // a tile walks each chunk's list of it, and with lists of a few entries the end of each
-    // was a mispredicted branch (1,024 for (a)'s 100K triangles: 98 lists a tile, ~4 entries
+    // was a mispredicted branch (4,096 for (a)'s 100K triangles: 25 lists a tile, ~20 entries
     // each); fewer, longer chunks would leave a thread idle at the end of assembly. (Only
     // the work's division depends on the thread count, never an image.)
     let clamp = clamp_rect(fb, state);
@@ -983,16 +1009,28 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let isa = isa::Isa::current();
     let record_bytes = TriRecord::<V>::bytes_read(read);
     debug_assert!(record_bytes <= std::mem::size_of::<TriRecord<V>>());
-    let process = |(c, idx): (usize, &[u32])| -> Batch<V> {
-        let mut records = Records::take();
+    // The draw's triangle records in one array (`arena.rs`: in huge pages, where the tiles'
+    // reads of records scattered through it do not each miss the TLB), a window of it for
+    // each chunk. Without prepared vertices every filled triangle drawn is a record, and a
+    // clipped one can make several: room for an eighth more (a chunk of (a)'s 4,096 made
+    // up to 4,100); a chunk that fills its window goes on in `Records::extra`. With them,
+    // few triangles are records, and those go there from the start.
+    let room = if pre.is_none() && topology == Topology::Triangles && state.polygon_mode == state::PolygonMode::Fill {
+        let n = chunk / per;
+        n + n / 8
+    } else {
+        0
+    };
+    let nchunks = indices.len().div_ceil(chunk);
+    let mut arena = pool::take_arena::<TriRecord<V>>(nchunks * room);
+    let windows: Vec<&mut [TriRecord<V>]> = if room == 0 {
+        (0..nchunks).map(|_| Default::default()).collect()
+    } else {
+        arena[..nchunks * room].chunks_mut(room).collect()
+    };
+    let process = |(c, (idx, window)): (usize, (&[u32], _))| {
+        let mut records = Records::take(window);
         let mut bins = Bins::take(tx, ty, idx.len() / per);
-        if pre.is_none() && topology == Topology::Triangles && state.polygon_mode == state::PolygonMode::Fill {
-            // Without prepared vertices every filled triangle drawn is a record, and a clipped
-            // one can make several: room for an eighth more (a chunk of (a)'s 1,024 makes up
-            // to 1,026, and growing past a pooled buffer's capacity copied it).
-            let n = idx.len() / per;
-            records.reserve_tris(n + n / 8);
-        }
         let mut out = Assembled { records: &mut records, bins: &mut bins, planes: TriRecord::<V>::planes_read(read) };
         let mut bad = 0;
         // Four at a time in lanes where they are the common case (setup_lanes.rs); a four
@@ -1039,9 +1077,9 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         bins.bin(records, bad)
     };
     let batches: Vec<Batch<V>> = if parallel && indices.len() > chunk {
-        indices.par_chunks(chunk).enumerate().map(process).collect()
+        indices.par_chunks(chunk).zip(windows).enumerate().map(process).collect()
     } else {
-        indices.chunks(chunk).enumerate().map(process).collect()
+        indices.chunks(chunk).zip(windows).enumerate().map(process).collect()
     };
     let stats = DrawStats {
         primitives: indices.len() / per,
@@ -1061,6 +1099,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     };
     if stats.rasterized == 0 {
         recycle(batches, outs, pre);
+        pool::give_arena(arena);
         return Ok(stats);
     }
 
@@ -1185,6 +1224,7 @@ pub fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         tiles.into_iter().enumerate().for_each(run_tile);
     }
     recycle(batches, outs, pre);
+    pool::give_arena(arena);
     Ok(stats)
 }
 
@@ -1232,7 +1272,7 @@ mod tests {
                 }
             }
             many += bins.boxes.len();
-            let batch = bins.bin(Records::<1>::take(), 0);
+            let batch = bins.bin(Records::<1>::take(&mut []), 0);
             assert_eq!(batch.binned, n);
             for y in 0..ty as i32 {
                 for x in 0..tx as i32 {

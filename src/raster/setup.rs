@@ -364,6 +364,10 @@ pub struct TriRecord<const V: usize> {
     pub var_w: [Plane; V],
 }
 
+// SAFETY: i32s, u16s and f64s (`Plane`), for which zero bits are valid values (0 and 0.0),
+// in a `repr(C)` struct without padding that matters (padding may hold anything).
+unsafe impl<const V: usize> crate::raster::arena::Zeroable for TriRecord<V> {}
+
 // Three lines with four varyings (a `Tri` is four), two with two; the planes from byte 80.
 const _: () = assert!(std::mem::size_of::<TriRecord<4>>() == 192);
 const _: () = assert!(std::mem::size_of::<TriRecord<2>>() == 128);

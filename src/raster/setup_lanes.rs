@@ -368,12 +368,12 @@ pub(crate) trait FourSink<const V: usize> {
 
 /// Assembly's sink: the records and list entries (`Assembled::push_fours`), written by the
 /// AVX2 form (`write_kept`) in the copy compiled for it.
-struct Pushed<'a, 'b, const V: usize> {
-    out: &'a mut Assembled<'b, V>,
+struct Pushed<'a, 'b, 'c, const V: usize> {
+    out: &'a mut Assembled<'b, 'c, V>,
     avx2: bool,
 }
 
-impl<const V: usize> FourSink<V> for Pushed<'_, '_, V> {
+impl<const V: usize> FourSink<V> for Pushed<'_, '_, '_, V> {
     #[inline(always)]
     fn take(&mut self, f: &Fours<V>) {
         self.out.push_fours(f, self.avx2);
