@@ -10,7 +10,7 @@
 //! bytes are, and how fast they are found.
 //!
 //! Elsewhere (another OS, or a kernel with transparent huge pages off) the array is plain
-//! zeroed memory.
+//! zeroed memory. A framebuffer's attachments are advised the same way (`filled_vec`).
 
 use std::ptr::NonNull;
 
@@ -74,6 +74,26 @@ impl<T: Zeroable> Drop for HugeArray<T> {
             unsafe { unmap(self.ptr.cast(), self.mapped) };
         }
     }
+}
+
+/// `n` copies of `value` in a vector whose storage the kernel may back with huge pages: the
+/// 2 MiB-aligned part of it advised before it is first written (a framebuffer's attachments,
+/// whose tiles are walked, and their next tile prefetched, a page at a time). Best effort:
+/// storage the allocator hands back from earlier use keeps the pages it has.
+pub(crate) fn filled_vec<T: Copy>(n: usize, value: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        let (p, bytes) = (v.as_mut_ptr() as usize, n * std::mem::size_of::<T>());
+        let (start, end) = (p.next_multiple_of(HUGE), (p + bytes) / HUGE * HUGE);
+        if end > start {
+            // SAFETY: [start, end) lies inside the vector's allocation, which nothing else
+            // refers to; the advice is a hint and changes no byte.
+            unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
+        }
+    }
+    v.resize(n, value);
+    v
 }
 
 /// `bytes` (> 0) of zeroed memory aligned to `align`, and the length to give back to `unmap`:
@@ -173,6 +193,15 @@ mod tests {
                 l.0[7] = i as f64;
             }
             assert!(a.iter().enumerate().all(|(i, l)| l.0[7] == i as f64 && l.0[0] == 0.0));
+        }
+    }
+
+    #[test]
+    fn filled_vectors_hold_their_value() {
+        for n in [0usize, 1, 1000, 3 * HUGE / 4 + 7] {
+            let v = filled_vec(n, [0.25f32, -0.0, 1.0, 7.0]);
+            assert_eq!(v.len(), n);
+            assert!(v.iter().all(|c| c.map(f32::to_bits) == [0.25f32, -0.0, 1.0, 7.0].map(f32::to_bits)));
         }
     }
 }

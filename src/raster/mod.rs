@@ -270,10 +270,11 @@ records_tile_for!(
 /// Buffers of finished draws, kept for the next draw: a draw's vertex outputs and
 /// primitive records are megabytes, and a fresh allocation that size is fresh pages from the
 /// OS — page faults and zeroing that cost more than the assembly filling them (and serialise
-/// the threads on the kernel's locks). Only capacity is reused, never contents, so nothing
-/// here can change an image. At most `POOL_MAX` buffers are kept: enough for the three a
-/// chunk of 1,024 primitives keeps until the tiles are done (records, tile offsets, tile
-/// lists) in draws of a million triangles. (With 256, a draw of 100K triangles gave back 294
+/// the threads on the kernel's locks). Only capacity is reused, never contents (but for the
+/// record arena's, which are written over and never read: `Records`), so nothing here can
+/// change an image. At most `POOL_MAX` buffers are kept: enough for those a chunk of 1,024
+/// primitives keeps until the tiles are done (tile offsets, tile lists, and records past its
+/// window or of other kinds) in draws of a million triangles. (With 256, a draw of 100K triangles gave back 294
 /// and the pool dropped the last chunks' records: the next draw grew them again from
 /// nothing, 119 reallocations and 7 M instructions of copying a draw in the benchmark's (a).)
 mod pool {

@@ -86,9 +86,10 @@ impl Framebuffer {
             height,
             tiles_x,
             tiles_y,
-            color: if attachments.color { vec![[0.0; 4]; n] } else { vec![] },
-            depth: if attachments.depth { vec![1.0; n] } else { vec![] },
-            stencil: if attachments.stencil { vec![0; n] } else { vec![] },
+            // (In huge pages where the kernel gives them: `arena::filled_vec`.)
+            color: if attachments.color { super::arena::filled_vec(n, [0.0; 4]) } else { vec![] },
+            depth: if attachments.depth { super::arena::filled_vec(n, 1.0) } else { vec![] },
+            stencil: if attachments.stencil { super::arena::filled_vec(n, 0) } else { vec![] },
             attachments,
             cleared: [Some(color_bits([0.0; 4])), Some(1f32.to_bits() as u128), Some(0)],
             dirty: vec![0; tiles_x * tiles_y],
