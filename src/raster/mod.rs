@@ -274,9 +274,10 @@ records_tile_for!(
 /// record arena's, which are written over and never read: `Records`), so nothing here can
 /// change an image. At most `POOL_MAX` buffers are kept: enough for those a chunk of 1,024
 /// primitives keeps until the tiles are done (tile offsets, tile lists, and records past its
-/// window or of other kinds) in draws of a million triangles. (With 256, a draw of 100K triangles gave back 294
-/// and the pool dropped the last chunks' records: the next draw grew them again from
-/// nothing, 119 reallocations and 7 M instructions of copying a draw in the benchmark's (a).)
+/// window or of other kinds) in draws of a million triangles. (With 256, a draw of 100K
+/// triangles gave back 294 and the pool dropped the last chunks' records: the next draw grew
+/// them again from nothing, 119 reallocations and 7 M instructions of copying a draw in the
+/// benchmark's (a).)
 mod pool {
     use std::any::{Any, TypeId};
     use std::sync::Mutex;
