@@ -10,7 +10,8 @@
 //! bytes are, and how fast they are found.
 //!
 //! Elsewhere (another OS, or a kernel with transparent huge pages off) the array is plain
-//! zeroed memory. A framebuffer's attachments are advised the same way (`filled_vec`).
+//! zeroed memory. A framebuffer's attachments are advised the same way (`filled_vec`,
+//! `zeroed_vec`).
 
 use std::ptr::NonNull;
 
@@ -82,19 +83,43 @@ impl<T: Zeroable> Drop for HugeArray<T> {
 /// storage the allocator hands back from earlier use keeps the pages it has.
 pub(crate) fn filled_vec<T: Copy>(n: usize, value: T) -> Vec<T> {
     let mut v = Vec::with_capacity(n);
-    #[cfg(target_os = "linux")]
-    {
-        let (p, bytes) = (v.as_mut_ptr() as usize, n * std::mem::size_of::<T>());
-        let (start, end) = (p.next_multiple_of(HUGE), (p + bytes) / HUGE * HUGE);
-        if end > start {
-            // SAFETY: [start, end) lies inside the vector's allocation, which nothing else
-            // refers to; the advice is a hint and changes no byte.
-            unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
-        }
-    }
+    advise_huge(v.as_ptr() as usize, n * std::mem::size_of::<T>());
     v.resize(n, value);
     v
 }
+
+/// `filled_vec` of zeros, allocated zeroed: fresh memory that size comes from the OS as zero
+/// pages nothing has touched yet, so they are advised in time and written only when a tile is
+/// (writing the zeros, as `filled_vec` does, cost the head's frame, which makes a target each
+/// frame, +1 % instructions).
+pub(crate) fn zeroed_vec<T: Zeroable>(n: usize) -> Vec<T> {
+    // SAFETY: zero bytes are a valid `T` (`Zeroable`).
+    let zero: T = unsafe { std::mem::zeroed() };
+    let v = vec![zero; n];
+    advise_huge(v.as_ptr() as usize, n * std::mem::size_of::<T>());
+    v
+}
+
+/// Advises the 2 MiB-aligned part of the `bytes` from `p` for huge pages (Linux; a hint that
+/// changes no byte, and nothing elsewhere).
+fn advise_huge(p: usize, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        let (start, end) = (p.next_multiple_of(HUGE), (p + bytes) / HUGE * HUGE);
+        if end > start {
+            // SAFETY: [start, end) lies inside the caller's allocation; the advice changes no
+            // byte of it.
+            unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (p, bytes);
+}
+
+// SAFETY: integers and floats, and arrays of them, for which zero bytes are 0 and 0.0.
+unsafe impl Zeroable for u8 {}
+// SAFETY: as above.
+unsafe impl Zeroable for [f32; 4] {}
 
 /// `bytes` (> 0) of zeroed memory aligned to `align`, and the length to give back to `unmap`:
 /// on Linux a private anonymous mapping, trimmed to 2 MiB boundaries and advised for huge
@@ -202,6 +227,10 @@ mod tests {
             let v = filled_vec(n, [0.25f32, -0.0, 1.0, 7.0]);
             assert_eq!(v.len(), n);
             assert!(v.iter().all(|c| c.map(f32::to_bits) == [0.25f32, -0.0, 1.0, 7.0].map(f32::to_bits)));
+            let z = zeroed_vec::<[f32; 4]>(n);
+            assert_eq!(z.len(), n);
+            assert!(z.iter().all(|c| c.map(f32::to_bits) == [0; 4]));
+            assert!(zeroed_vec::<u8>(n).iter().all(|&b| b == 0));
         }
     }
 }

@@ -87,9 +87,9 @@ impl Framebuffer {
             tiles_x,
             tiles_y,
             // (In huge pages where the kernel gives them: `arena::filled_vec`.)
-            color: if attachments.color { super::arena::filled_vec(n, [0.0; 4]) } else { vec![] },
+            color: if attachments.color { super::arena::zeroed_vec(n) } else { vec![] },
             depth: if attachments.depth { super::arena::filled_vec(n, 1.0) } else { vec![] },
-            stencil: if attachments.stencil { super::arena::filled_vec(n, 0) } else { vec![] },
+            stencil: if attachments.stencil { super::arena::zeroed_vec(n) } else { vec![] },
             attachments,
             cleared: [Some(color_bits([0.0; 4])), Some(1f32.to_bits() as u128), Some(0)],
             dirty: vec![0; tiles_x * tiles_y],
