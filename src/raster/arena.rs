@@ -150,8 +150,7 @@ fn map_zeroed(bytes: usize, align: usize) -> (NonNull<u8>, usize) {
     let raw = raw as usize;
     let start = if huge { raw.next_multiple_of(HUGE) } else { raw };
     // SAFETY: the parts of the new mapping before `start` and after `start + len`, which
-    // nothing refers to; the advice is a hint (its failure, on a kernel without transparent
-    // huge pages, leaves small pages).
+    // nothing refers to.
     unsafe {
         if start > raw {
             libc::munmap(raw as *mut libc::c_void, start - raw);
@@ -160,10 +159,9 @@ fn map_zeroed(bytes: usize, align: usize) -> (NonNull<u8>, usize) {
         if raw + len + extra > end {
             libc::munmap(end as *mut libc::c_void, raw + len + extra - end);
         }
-        if huge {
-            libc::madvise(start as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
-        }
     }
+    // (Its failure, on a kernel without transparent huge pages, leaves small pages.)
+    advise_huge(start, len);
     (NonNull::new(start as *mut u8).expect("mmap gives a non-null address"), len)
 }
 

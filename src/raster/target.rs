@@ -86,7 +86,7 @@ impl Framebuffer {
             height,
             tiles_x,
             tiles_y,
-            // (In huge pages where the kernel gives them: `arena::filled_vec`.)
+            // (In huge pages where the kernel gives them: `arena::zeroed_vec`, `filled_vec`.)
             color: if attachments.color { super::arena::zeroed_vec(n) } else { vec![] },
             depth: if attachments.depth { super::arena::filled_vec(n, 1.0) } else { vec![] },
             stencil: if attachments.stencil { super::arena::zeroed_vec(n) } else { vec![] },
