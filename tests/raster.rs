@@ -232,8 +232,7 @@ fn chunkings_give_identical_bytes() {
         let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
         let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
         draw(&mut fb, &st, &WinVs { w: w as f32, h: h as f32 }, &AttrFs, &v, &idx, Topology::Triangles, exec).unwrap();
-        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
-        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+        color_depth_bits(&fb)
     };
     let one = in_pool(1, || render(Exec::Parallel));
     let drawn = one.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
@@ -262,24 +261,20 @@ fn records_past_a_chunks_window_draw_in_order() {
         v.extend([([x, y, 0.5, 1.0], a), ([x + dx, y, 0.5, 1.0], a), ([x, y + dy, -3.0, 1.0], a)]);
     }
     let st = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
-    let read = |fb: &Framebuffer| {
-        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
-        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
-    };
     let whole = |exec: Exec| {
         let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
         let idx: Vec<u32> = (0..v.len() as u32).collect();
         let stats = draw(&mut fb, &st, &ClipVs, &AttrFs, &v, &idx, Topology::Triangles, exec).unwrap();
         // (Two each, three for a few that also cross a side plane.)
         assert!(stats.rasterized >= 2 * 3000, "each triangle clipped to two or more: {stats:?}");
-        read(&fb)
+        color_depth_bits(&fb)
     };
     let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
     for part in v.chunks(3 * 40) {
         let idx: Vec<u32> = (0..part.len() as u32).collect();
         draw(&mut fb, &st, &ClipVs, &AttrFs, part, &idx, Topology::Triangles, Exec::Serial).unwrap();
     }
-    let parts = read(&fb);
+    let parts = color_depth_bits(&fb);
     let drawn = parts.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
     assert!(drawn > w * h / 3, "{drawn} pixels drawn");
     assert!(whole(Exec::Serial) == parts, "one draw and draws of 40 differ");
@@ -305,8 +300,7 @@ fn orthographic_triangles_match_the_perspective_path() {
         let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
         let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
         draw(&mut fb, &st, &ClipVs, &AttrFs, v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
-        let color: Vec<[u32; 4]> = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
-        (color, fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>())
+        color_depth_bits(&fb)
     };
     let ortho = render(&v);
     let doubled: Vec<([f32; 4], f32)> = v.iter().map(|&(p, a)| (p.map(|c| 2.0 * c), a)).collect();

@@ -90,3 +90,9 @@ impl TestRng {
 pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
 }
+
+/// A target's colour and depth as bits, for byte-exact comparisons of two renderings.
+pub fn color_depth_bits(fb: &Framebuffer) -> (Vec<[u32; 4]>, Vec<u32>) {
+    let color = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
+    (color, fb.read_depth().iter().map(|d| d.to_bits()).collect())
+}
