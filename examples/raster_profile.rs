@@ -6,7 +6,8 @@
 //!     valgrind --tool=cachegrind --cache-sim=no target/release/examples/raster_profile c 3
 //!
 //! Half the difference of the two counts is one draw (the rest is set-up). Workloads: `a`
-//! (100K small triangles), `b` (depth-only fill at 2048²), `c` (Phong + PCF, full screen).
+//! (100K small triangles), `a-sorted` (the same in tile order), `b` (depth-only fill at
+//! 2048²), `c` (Phong + PCF, full screen).
 
 #[path = "../benches/workloads/mod.rs"]
 mod workloads;
@@ -33,6 +34,25 @@ fn main() {
                 draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, exec).unwrap();
             }
         }
+        // (a)'s triangles in tile order (rows of 64-pixel tiles, then columns, by each
+        // triangle's first vertex): the same work with the records of a tile side by side in
+        // memory, to tell what the records' scattered reads cost (docs/raster.md, session 24).
+        "a-sorted" => {
+            let (verts, _) = small_triangles(w, h);
+            let mut tris: Vec<&[[f32; 8]]> = verts.chunks(3).collect();
+            let tile_of = |t: &[[f32; 8]]| {
+                let (x, y) = ((t[0][0] + 1.0) * 0.5 * w as f32, (t[0][1] + 1.0) * 0.5 * h as f32);
+                ((y / 64.0) as i32, (x / 64.0) as i32)
+            };
+            tris.sort_by_key(|t| tile_of(t));
+            let verts: Vec<[f32; 8]> = tris.into_iter().flatten().copied().collect();
+            let idx: Vec<u32> = (0..verts.len() as u32).collect();
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            for _ in 0..n {
+                fb.clear_depth(1.0);
+                draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, exec).unwrap();
+            }
+        }
         "b" => {
             let mut fb = Framebuffer::new(2048, 2048, Attachments::DEPTH).unwrap();
             let st = RasterState::new(2048, 2048).with_depth(CompareFunc::Less, true);
@@ -53,7 +73,7 @@ fn main() {
             }
         }
         other => {
-            eprintln!("raster_profile: unknown workload {other:?} (a, b or c)");
+            eprintln!("raster_profile: unknown workload {other:?} (a, a-sorted, b or c)");
             std::process::exit(2);
         }
     }
