@@ -6,7 +6,8 @@
 //!     valgrind --tool=cachegrind --cache-sim=no target/release/examples/raster_profile c 3
 //!
 //! Half the difference of the two counts is one draw (the rest is set-up). Workloads: `a`
-//! (100K small triangles), `a-sorted` (the same in tile order), `b` (depth-only fill at
+//! (100K small triangles), `a-sorted` (the same in tile order), `a-cheap` (the same, its
+//! shader's `CHEAP_QUADS` against a costly copy, alternating), `b` (depth-only fill at
 //! 2048²), `c` (Phong + PCF, full screen).
 
 #[path = "../benches/workloads/mod.rs"]
@@ -53,6 +54,47 @@ fn main() {
                 draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, exec).unwrap();
             }
         }
+        // (a) drawn alternately with its shader as it is (`CHEAP_QUADS`) and as a costly
+        // one (the same shader, the flag false: the quad loop branches on every quad's depth
+        // test), draw by draw in one process, so that both see the same phase of this
+        // machine's drifting speed; prints the median ratio of their times.
+        "a-cheap" => {
+            let (verts, idx) = small_triangles(w, h);
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            let (mut ratio, mut costly) = (Vec::new(), Vec::new());
+            for i in 0..n {
+                let mut time = |cheap: bool| {
+                    fb.clear_depth(1.0);
+                    let t0 = std::time::Instant::now();
+                    if cheap {
+                        draw(&mut fb, &st, &PassVs, &FlatFs, &verts, &idx, Topology::Triangles, exec).unwrap();
+                    } else {
+                        draw(&mut fb, &st, &PassVs, &Costly(FlatFs), &verts, &idx, Topology::Triangles, exec).unwrap();
+                    }
+                    t0.elapsed().as_secs_f64()
+                };
+                // (Each pair in either order, alternating.)
+                let (c, k) = if i % 2 == 0 {
+                    let c = time(true);
+                    (c, time(false))
+                } else {
+                    let k = time(false);
+                    (time(true), k)
+                };
+                ratio.push(c / k);
+                costly.push(k);
+            }
+            ratio.sort_by(f64::total_cmp);
+            costly.sort_by(f64::total_cmp);
+            let q = |v: &[f64], p: f64| v[((v.len() - 1) as f64 * p) as usize];
+            println!(
+                "cheap / costly: median {:.3} (quartiles {:.3} {:.3}); costly median {:.2} ms",
+                q(&ratio, 0.5),
+                q(&ratio, 0.25),
+                q(&ratio, 0.75),
+                q(&costly, 0.5) * 1e3
+            );
+        }
         "b" => {
             let mut fb = Framebuffer::new(2048, 2048, Attachments::DEPTH).unwrap();
             let st = RasterState::new(2048, 2048).with_depth(CompareFunc::Less, true);
@@ -73,9 +115,24 @@ fn main() {
             }
         }
         other => {
-            eprintln!("raster_profile: unknown workload {other:?} (a, a-sorted, b or c)");
+            eprintln!("raster_profile: unknown workload {other:?} (a, a-sorted, a-cheap, b or c)");
             std::process::exit(2);
         }
     }
     println!("{which}: {:.2} ms per draw", t.elapsed().as_secs_f64() * 1000.0 / n.max(1) as f64);
+}
+
+/// A shader as another but for `CHEAP_QUADS`, false.
+struct Costly<F>(F);
+impl<F: FragmentShader<4>> FragmentShader<4> for Costly<F> {
+    fn varyings_read(&self) -> u64 {
+        self.0.varyings_read()
+    }
+    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
+        self.0.shade(f)
+    }
+    #[inline(always)]
+    fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        self.0.shade_quad(q, alive)
+    }
 }

@@ -1040,3 +1040,84 @@ fn undeclared_varyings_are_left_out_and_read_as_zero() {
         }
     }
 }
+
+/// `Fs4` reading all four varyings, as a cheap shader (`CHEAP_QUADS`) or not.
+struct Cheap<const CHEAP: bool>;
+impl<const CHEAP: bool> FragmentShader<4> for Cheap<CHEAP> {
+    const CHEAP_QUADS: bool = CHEAP;
+    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
+        Fs4 { reads: 0xf, declares: 0xf }.shade(f)
+    }
+    fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
+        Fs4 { reads: 0xf, declares: 0xf }.shade_quad(q, alive)
+    }
+}
+
+/// `FragmentShader::CHEAP_QUADS`: a cheap shader, which the quad loop also runs for quads
+/// whose every lane failed the depth test, draws the bytes the same shader draws without the
+/// flag — colour and depth, for every depth function that lets some quads fail and others
+/// pass, with depth writes on and off, w = 1 (the loop's affine copy) and w ≠ 1, on one
+/// thread and two: a quad that fails whole writes nothing. (Thousands of small triangles,
+/// most of them behind others, over two draws: the second meets the first's depths.)
+#[test]
+fn cheap_quads_that_fail_whole_write_nothing() {
+    let (w, h) = (96, 64);
+    let mut rng = TestRng(2412);
+    let mut soup: Vec<[f32; 8]> = vec![];
+    for k in 0..4000 {
+        let (x, y, z) = (rng.f() * 2.0 - 1.0, rng.f() * 2.0 - 1.0, rng.f() * 1.6 - 0.8);
+        let s = 0.08 + 0.1 * rng.f();
+        let ww = if k % 2 == 0 { 1.0 } else { 1.0 + rng.f() };
+        let mut corner = |dx: f32, dy: f32, w: f32| {
+            // Half of the triangles at one of four depths, so that EQUAL and NOTEQUAL meet
+            // equal depths too.
+            let z = if k % 4 == 1 { (k % 16) as f32 / 32.0 } else { z };
+            [(x + dx) * w, (y + dy) * w, z * w, w, rng.f(), rng.f(), rng.f(), rng.f()]
+        };
+        let c = [corner(0.0, 0.0, ww), corner(s, 0.0, ww), corner(0.0, s, ww)];
+        soup.extend(c);
+    }
+    let idx: Vec<u32> = (0..soup.len() as u32).collect();
+    let (first, second) = idx.split_at(6000);
+    for func in [
+        CompareFunc::Less,
+        CompareFunc::LessEqual,
+        CompareFunc::Greater,
+        CompareFunc::GreaterEqual,
+        CompareFunc::Equal,
+        CompareFunc::NotEqual,
+    ] {
+        for write in [true, false] {
+            for exec in [Exec::Serial, Exec::Parallel] {
+                let render = |cheap: bool| {
+                    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+                    fb.clear_color([0.1, 0.2, 0.3, 1.0]);
+                    fb.clear_depth(if matches!(func, CompareFunc::Greater | CompareFunc::GreaterEqual) {
+                        0.0
+                    } else {
+                        1.0
+                    });
+                    // The first draw writes depth, so that the second meets a varied buffer.
+                    let lay = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
+                    let st = RasterState::new(w, h).with_depth(func, write);
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+                    pool.install(|| {
+                        let mut go = |st: &RasterState, idx: &[u32]| {
+                            if cheap {
+                                draw(&mut fb, st, &Vs4, &Cheap::<true>, &soup, idx, Topology::Triangles, exec)
+                            } else {
+                                draw(&mut fb, st, &Vs4, &Cheap::<false>, &soup, idx, Topology::Triangles, exec)
+                            }
+                            .unwrap()
+                        };
+                        go(&lay, first);
+                        go(&st, second)
+                    });
+                    color_depth_bits(&fb)
+                };
+                let (cheap, costly) = (render(true), render(false));
+                assert!(cheap == costly, "{func:?}, depth write {write}, {exec:?}: cheap quads drew other bytes");
+            }
+        }
+    }
+}
