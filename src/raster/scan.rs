@@ -822,8 +822,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
         // A quad that fails whole writes nothing past this point (its depths are written
         // back as they were, its colours blended under empty masks), so a cheap shader runs
         // it rather than branch: in (a) the branch was mispredicted at ~0.86 quads a
-        // triangle, and without it a draw took 0.92 of the time on one thread, 0.955 on two
-        // (`FragmentShader::CHEAP_QUADS`).
+        // triangle, and without it a draw takes 0.89–0.91 of the time on one thread,
+        // 0.91–0.93 on two (`FragmentShader::CHEAP_QUADS`; `raster_profile a-cheap`).
         if alive == 0 && !FS::CHEAP_QUADS {
             continue;
         }
