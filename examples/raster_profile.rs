@@ -29,7 +29,7 @@ fn main() {
     match which.as_str() {
         "a" => {
             let (verts, idx) = small_triangles(w, h);
-            small_draws(n, &st, exec, &verts, &idx);
+            small_draws(n, (w, h), &st, exec, &verts, &idx);
         }
         // (a)'s triangles in tile order (rows of 64-pixel tiles, then columns, by each
         // triangle's first vertex): the same work with the records of a tile side by side in
@@ -44,7 +44,7 @@ fn main() {
             tris.sort_by_key(|t| tile_of(t));
             let verts: Vec<[f32; 8]> = tris.into_iter().flatten().copied().collect();
             let idx: Vec<u32> = (0..verts.len() as u32).collect();
-            small_draws(n, &st, exec, &verts, &idx);
+            small_draws(n, (w, h), &st, exec, &verts, &idx);
         }
         // (a) drawn alternately with its shader as it is (`CHEAP_QUADS`) and as a costly
         // one (the same shader, the flag false: the quad loop branches on every quad's depth
@@ -129,10 +129,10 @@ impl<F: FragmentShader<4>> FragmentShader<4> for Costly<F> {
     }
 }
 
-/// `n` draws of (a)'s shaders over `verts` into a 1280×720 target, its depth cleared before
-/// each.
-fn small_draws(n: usize, st: &RasterState, exec: Exec, verts: &[[f32; 8]], idx: &[u32]) {
-    let mut fb = Framebuffer::new(1280, 720, Attachments::COLOR_DEPTH).unwrap();
+/// `n` draws of (a)'s shaders over `verts` into a target of `w` × `h`, its depth cleared
+/// before each.
+fn small_draws(n: usize, (w, h): (usize, usize), st: &RasterState, exec: Exec, verts: &[[f32; 8]], idx: &[u32]) {
+    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
     for _ in 0..n {
         fb.clear_depth(1.0);
         draw(&mut fb, st, &PassVs, &FlatFs, verts, idx, Topology::Triangles, exec).unwrap();
