@@ -125,6 +125,13 @@ mod imp {
     pub fn select(m: M4, a: F4, b: F4) -> F4 {
         unsafe { F4(_mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0))) }
     }
+    /// The register as it is, through an empty `asm!` (no instruction).
+    #[inline(always)]
+    pub fn opaque(a: F4) -> F4 {
+        let mut v = a.0;
+        unsafe { std::arch::asm!("/* {0} */", inout(xmm_reg) v, options(pure, nomem, nostack, preserves_flags)) };
+        F4(v)
+    }
 }
 
 #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))]
@@ -199,6 +206,10 @@ mod imp {
         let p = |l: usize| if m.0[l] { a.0[l] } else { b.0[l] };
         F4([p(0), p(1), p(2), p(3)])
     }
+    #[inline(always)]
+    pub fn opaque(a: F4) -> F4 {
+        a
+    }
 }
 
 impl F4 {
@@ -213,6 +224,17 @@ impl F4 {
     #[inline(always)]
     pub fn to_array(self) -> [f32; 4] {
         imp::to_array(self)
+    }
+    /// The same lanes, their origin hidden from the optimiser. Lanes loaded from memory,
+    /// blended with new values and stored back to the same place are a masked store to
+    /// LLVM's x86 back end (store(select(m, new, load(p)), p) → vmaskmovps), and on AMD's
+    /// Zen 2 and Zen 3 a 256-bit vmaskmovps store is microcoded: in benchmark (a) on a Zen 3
+    /// two of them a quad took a fifth of a draw (docs/raster.md §Speed, session 25). Loaded
+    /// lanes passed through `opaque` before the blend are not a load to the back end, and the
+    /// blend is stored whole. (On x86-64 an empty `asm!` on the register; no instruction.)
+    #[inline(always)]
+    pub fn opaque(self) -> F4 {
+        imp::opaque(self)
     }
     /// Per lane √x (IEEE, correctly rounded).
     #[inline(always)]

@@ -373,20 +373,20 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
                 return;
             }
             macro_rules! rows {
-                ($test:expr) => {
-                    depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test)
+                ($test:expr, $test4:expr) => {
+                    depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test, $test4)
                 };
             }
             use super::state::CompareFunc as F;
             match state.depth_func {
                 F::Never => {}
-                F::Less => rows!(|z: f32, d: f32| z < d),
-                F::Equal => rows!(|z: f32, d: f32| z == d),
-                F::LessEqual => rows!(|z: f32, d: f32| z <= d),
-                F::Greater => rows!(|z: f32, d: f32| z > d),
-                F::NotEqual => rows!(|z: f32, d: f32| z != d),
-                F::GreaterEqual => rows!(|z: f32, d: f32| z >= d),
-                F::Always => rows!(|_: f32, _: f32| true),
+                F::Less => rows!(|z: f32, d: f32| z < d, |z: F4, d: F4| z.lt(d)),
+                F::Equal => rows!(|z: f32, d: f32| z == d, |z: F4, d: F4| z.eq(d)),
+                F::LessEqual => rows!(|z: f32, d: f32| z <= d, |z: F4, d: F4| z.le(d)),
+                F::Greater => rows!(|z: f32, d: f32| z > d, |z: F4, d: F4| d.lt(z)),
+                F::NotEqual => rows!(|z: f32, d: f32| z != d, |z: F4, d: F4| M4::from_bits(!z.eq(d).bits() & 0xf)),
+                F::GreaterEqual => rows!(|z: f32, d: f32| z >= d, |z: F4, d: F4| d.le(z)),
+                F::Always => rows!(|_: f32, _: f32| true, |_: F4, _: F4| M4::from_bits(0xf)),
             }
             return;
         }
@@ -469,6 +469,7 @@ fn depth_rows<const AVX2: bool>(
     y1: i64,
     write: bool,
     test: impl Fn(f32, f32) -> bool,
+    test4: impl Fn(F4, F4) -> M4,
 ) {
     // Without depth writes (and no stencil, which takes the other path) a depth-only
     // fragment changes nothing.
@@ -485,15 +486,26 @@ fn depth_rows<const AVX2: bool>(
         }
         // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), and so is adding a
         // whole k < 2^31 to it: rx below is the value `depth_at` computes for pixel lo + k.
-        // The loop is written branch-free (a select, not a conditional store) over an integer
-        // counter, so that it vectorises.
+        // Four pixels at a time in `F4` lanes, each group's depths read, selected and written
+        // whole; the old depths pass through `F4::opaque`, or the select and its store are a
+        // masked store (a loop of plain Rust, vectorised by LLVM, came out as one, microcoded
+        // on AMD's Zen 2 and 3: benchmark (b) ran at 0.97 G pixels/s on two threads there).
         let dyry = z.dy * (y as f64 + 0.5 - oy);
         let start = r.local(lo, y);
         let row = &mut depth[start..start + (hi - lo) as usize];
         let rx0 = lo as f64 + 0.5 - ox;
-        for (k, d) in row.iter_mut().enumerate() {
-            let rx = rx0 + (k as i32) as f64;
-            let zf = clamp_depth(z.c + z.dx * rx + dyry);
+        let zf = |k: usize| clamp_depth(z.c + z.dx * (rx0 + (k as i32) as f64) + dyry);
+        let done = row.len() & !3;
+        let mut fours = row.chunks_exact_mut(4);
+        for (g, four) in (&mut fours).enumerate() {
+            let four: &mut [f32; 4] = four.try_into().expect("four depths");
+            let k = 4 * g;
+            let zs = F4::new([zf(k), zf(k + 1), zf(k + 2), zf(k + 3)]);
+            let d = F4::new(*four).opaque();
+            *four = test4(zs, d).select(zs, d).to_array();
+        }
+        for (k, d) in fours.into_remainder().iter_mut().enumerate() {
+            let zf = zf(done + k);
             *d = if test(zf, *d) { zf } else { *d };
         }
     }
@@ -897,7 +909,11 @@ unsafe fn blend_row_avx2(row: &mut [[f32; 4]; 2], a: [f32; 4], b: [f32; 4], m: &
     // unaligned.
     unsafe {
         let new = _mm256_set_m128(_mm_loadu_ps(b.as_ptr()), _mm_loadu_ps(a.as_ptr()));
-        let (old, mask) = (_mm256_loadu_ps(p), _mm256_loadu_ps(m.as_ptr() as *const f32));
+        let (mut old, mask) = (_mm256_loadu_ps(p), _mm256_loadu_ps(m.as_ptr() as *const f32));
+        // The loaded row through an empty `asm!` (`F4::opaque`'s reason): without it LLVM
+        // made the blend and its store one masked store, microcoded on AMD's Zen 2 and 3,
+        // where (a) then took 1.27–1.30 times as long (docs/raster.md §Speed, session 25).
+        std::arch::asm!("/* {0} */", inout(ymm_reg) old, options(pure, nomem, nostack, preserves_flags));
         _mm256_storeu_ps(p, _mm256_blendv_ps(old, new, mask));
     }
 }
@@ -999,7 +1015,7 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
                     let keep = M4::from_bits((!alive >> l & 1) * 0xf);
                     let dst = &mut quad[offsets[l]];
                     let c = colors[l].unwrap_or(*dst);
-                    *dst = keep.select(F4::new(*dst), F4::new(c)).to_array();
+                    *dst = keep.select(F4::new(*dst).opaque(), F4::new(c)).to_array();
                 }
             } else {
                 for l in 0..4 {
