@@ -373,20 +373,20 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
                 return;
             }
             macro_rules! rows {
-                ($test:expr, $test4:expr) => {
-                    depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test, $test4)
+                ($test4:expr) => {
+                    depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test4)
                 };
             }
             use super::state::CompareFunc as F;
             match state.depth_func {
                 F::Never => {}
-                F::Less => rows!(|z: f32, d: f32| z < d, |z: F4, d: F4| z.lt(d)),
-                F::Equal => rows!(|z: f32, d: f32| z == d, |z: F4, d: F4| z.eq(d)),
-                F::LessEqual => rows!(|z: f32, d: f32| z <= d, |z: F4, d: F4| z.le(d)),
-                F::Greater => rows!(|z: f32, d: f32| z > d, |z: F4, d: F4| d.lt(z)),
-                F::NotEqual => rows!(|z: f32, d: f32| z != d, |z: F4, d: F4| M4::from_bits(!z.eq(d).bits() & 0xf)),
-                F::GreaterEqual => rows!(|z: f32, d: f32| z >= d, |z: F4, d: F4| d.le(z)),
-                F::Always => rows!(|_: f32, _: f32| true, |_: F4, _: F4| M4::from_bits(0xf)),
+                F::Less => rows!(|z: F4, d: F4| z.lt(d)),
+                F::Equal => rows!(|z: F4, d: F4| z.eq(d)),
+                F::LessEqual => rows!(|z: F4, d: F4| z.le(d)),
+                F::Greater => rows!(|z: F4, d: F4| d.lt(z)),
+                F::NotEqual => rows!(|z: F4, d: F4| M4::from_bits(!z.eq(d).bits() & 0xf)),
+                F::GreaterEqual => rows!(|z: F4, d: F4| d.le(z)),
+                F::Always => rows!(|_: F4, _: F4| M4::from_bits(0xf)),
             }
             return;
         }
@@ -468,7 +468,6 @@ fn depth_rows<const AVX2: bool>(
     y0: i64,
     y1: i64,
     write: bool,
-    test: impl Fn(f32, f32) -> bool,
     test4: impl Fn(F4, F4) -> M4,
 ) {
     // Without depth writes (and no stencil, which takes the other path) a depth-only
@@ -485,28 +484,33 @@ fn depth_rows<const AVX2: bool>(
             continue;
         }
         // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), and so is adding a
-        // whole k < 2^31 to it: rx below is the value `depth_at` computes for pixel lo + k.
-        // Four pixels at a time in `F4` lanes, each group's depths read, selected and written
-        // whole; the old depths pass through `F4::opaque`, or the select and its store are a
-        // masked store (a loop of plain Rust, vectorised by LLVM, came out as one, microcoded
-        // on AMD's Zen 2 and 3: benchmark (b) ran at 0.97 G pixels/s on two threads there).
+        // whole k (|k| < 2^31) to it: rx below is the value `depth_at` computes for pixel
+        // lo + k. Four pixels at a time in `F4` lanes, each group's depths read, selected and
+        // written whole; the old depths pass through `F4::opaque`, or the select and its
+        // store are a masked store (a loop of plain Rust, vectorised by LLVM, came out as
+        // one, microcoded on AMD's Zen 2 and 3: benchmark (b) ran at 0.97 G pixels/s on two
+        // threads there, and its tail of up to three pixels was one too).
         let dyry = z.dy * (y as f64 + 0.5 - oy);
-        let start = r.local(lo, y);
-        let row = &mut depth[start..start + (hi - lo) as usize];
+        let (start, n) = (r.local(lo, y), (hi - lo) as usize);
         let rx0 = lo as f64 + 0.5 - ox;
-        let zf = |k: usize| clamp_depth(z.c + z.dx * (rx0 + (k as i32) as f64) + dyry);
-        let done = row.len() & !3;
-        let mut fours = row.chunks_exact_mut(4);
-        for (g, four) in (&mut fours).enumerate() {
-            let four: &mut [f32; 4] = four.try_into().expect("four depths");
-            let k = 4 * g;
+        let zf = |k: i64| clamp_depth(z.c + z.dx * (rx0 + (k as i32) as f64) + dyry);
+        let four = |depth: &mut [f32], at: usize, lanes: M4| {
+            let k = at as i64 - start as i64;
             let zs = F4::new([zf(k), zf(k + 1), zf(k + 2), zf(k + 3)]);
-            let d = F4::new(*four).opaque();
-            *four = test4(zs, d).select(zs, d).to_array();
+            let q: &mut [f32; 4] = (&mut depth[at..at + 4]).try_into().expect("four depths");
+            let d = F4::new(*q).opaque();
+            *q = (test4(zs, d) & lanes).select(zs, d).to_array();
+        };
+        for g in 0..n / 4 {
+            four(depth, start + 4 * g, M4::from_bits(0xf));
         }
-        for (k, d) in fours.into_remainder().iter_mut().enumerate() {
-            let zf = zf(done + k);
-            *d = if test(zf, *d) { zf } else { *d };
+        // The last one to three pixels: the four depths that end the tile's buffer there, or
+        // begin there, with the lanes outside the row masked off (they get their own depth
+        // back, a no-op: this thread owns the tile).
+        if n % 4 != 0 {
+            let (from, end) = (start + (n & !3), start + n);
+            let at = from.min(depth.len() - 4);
+            four(depth, at, M4::from_bits(((1u32 << (end - at)) - 1) & !((1u32 << (from - at)) - 1)));
         }
     }
 }
