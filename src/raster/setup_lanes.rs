@@ -384,19 +384,21 @@ impl<const V: usize> FourSink<V> for Pushed<'_, '_, '_, V> {
 /// drawn ones (`live`) are pushed in lane order. (An unread varying's plane is zero, as
 /// `Plane::default()`.)
 #[derive(Clone, Copy)]
-#[repr(C)]
+#[repr(C, align(32))]
 pub(crate) struct Fours<const V: usize> {
-    pub live: [bool; 4],
+    /// The z and 1/w planes and the varyings', each as c, dx, dy: in this order (`repr(C)`,
+    /// no padding between), a record's f64 values from byte 32 on. (First, and the struct
+    /// aligned to 32 bytes, so that each lane group is one aligned 32-byte store and load:
+    /// after four bytes of flags, a group straddled cache lines every other time.)
+    pub z: [L; 3],
+    pub w: [L; 3],
+    pub var: [[L; 3]; V],
     /// The canonical vertices' snapped coordinates: x0, y0, x1, y1, x2, y2.
     pub xy: [[i32; 4]; 6],
     /// The pixel box: x0, y0, x1, y1.
     pub bbox: [[i32; 4]; 4],
+    pub live: [bool; 4],
     pub front: [bool; 4],
-    /// The z and 1/w planes and the varyings', each as c, dx, dy: in this order (`repr(C)`,
-    /// no padding between), a record's f64 values from byte 32 on.
-    pub z: [L; 3],
-    pub w: [L; 3],
-    pub var: [[L; 3]; V],
 }
 
 impl<const V: usize> Fours<V> {
