@@ -673,11 +673,8 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     // A triangle whose 1/w plane is the constant 1 (its vertices' w all 1: an orthographic
     // projection, or none) has w = 1 at every centre, exactly (`Plane::at`'s 1 + ±0 + ±0),
     // so each varying is its plane's value times 1: the same bits without the 1/w plane,
-    // the division and the products (`block_quads`' `AFFINE`).
-    // (Tested on the bits, ±0 alike: as three float compares, ~2 instructions an entry more,
-    // 102.85 against 102.63 M a draw of (a).)
-    let w = tri.inv_w;
-    let affine = w.c.to_bits() == 1f64.to_bits() && (w.dx.to_bits() | w.dy.to_bits()) << 1 == 0;
+    // the division and the products (`block_quads`' `AFFINE`; `Plane::is_one`).
+    let affine = tri.inv_w.is_one();
     macro_rules! quads {
         ($test:expr) => {
             if affine {
@@ -992,8 +989,14 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
     }
     // The varyings are interpolated when the shader reads them (`Quad::varying`), from w
     // at every lane (helpers too: they feed the derivatives).
-    let inv_w = tri.inv_w.at4(&rx, &ry);
-    let w = [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]];
+    // (A 1/w plane that is exactly the constant 1 — every vertex's w 1 — has w = 1 at every
+    // lane, exactly: `block_quads_for`'s `affine`, without the plane and the divisions.)
+    let (inv_w, w) = if tri.inv_w.is_one() {
+        ([1.0; 4], [1.0; 4])
+    } else {
+        let inv_w = tri.inv_w.at4(&rx, &ry);
+        (inv_w, [1.0 / inv_w[0], 1.0 / inv_w[1], 1.0 / inv_w[2], 1.0 / inv_w[3]])
+    };
     let q = Quad::interpolated((xq, yq), &z, &inv_w, tri.front, Interpolant::new(planes.get(), rx, ry, w, masks));
     // Shading is pure, so shading the quad before the (discarding) path's per-lane tests gives
     // what shading each lane just before its own test gives.
