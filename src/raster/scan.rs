@@ -457,7 +457,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
 }
 
 /// The depth-only inner loop: the same values as `depth_at` and `depth_stencil` (the plane is
-/// evaluated as c + dx·rx + dy·ry in that order), in a form the compiler vectorises.
+/// evaluated as c + dx·rx + dy·ry in that order), four pixels at a time in `F4` lanes.
 #[inline(always)]
 fn depth_rows<const AVX2: bool>(
     depth: &mut [f32],

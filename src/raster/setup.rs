@@ -119,11 +119,6 @@ impl Plane {
         self.c + self.dx * rx + self.dy * ry
     }
 
-    /// The plane at four lane centres, lane l offset (rx[l], ry[l]) from the origin: each lane
-    /// gets exactly `at`'s c + dx·rx + dy·ry, lane by lane, which the compiler vectorises.
-    /// (The lanes' offsets are made once per quad and shared by every plane: given the two
-    /// columns' and two rows' offsets instead, each plane spent a dozen instructions
-    /// shuffling them into lanes.)
     /// Whether the plane is exactly the constant 1 (c = 1, dx and dy ±0): then `at` is
     /// 1 + ±0 + ±0 = 1 at every finite offset, bit for bit. (Tested on the bits, ±0 alike:
     /// as three float compares it cost ~2 instructions an entry more in `block_quads_for`,
@@ -133,6 +128,11 @@ impl Plane {
         self.c.to_bits() == 1f64.to_bits() && (self.dx.to_bits() | self.dy.to_bits()) << 1 == 0
     }
 
+    /// The plane at four lane centres, lane l offset (rx[l], ry[l]) from the origin: each lane
+    /// gets exactly `at`'s c + dx·rx + dy·ry, lane by lane, which the compiler vectorises.
+    /// (The lanes' offsets are made once per quad and shared by every plane: given the two
+    /// columns' and two rows' offsets instead, each plane spent a dozen instructions
+    /// shuffling them into lanes.)
     #[inline(always)]
     pub fn at4(&self, rx: &[f64; 4], ry: &[f64; 4]) -> [f64; 4] {
         let mut out = [0.0; 4];
