@@ -7,8 +7,11 @@
 //!
 //! Half the difference of the two counts is one draw (the rest is set-up). Workloads: `a`
 //! (100K small triangles), `a-sorted` (the same in tile order), `a-cheap` (the same, its
-//! shader's `CHEAP_QUADS` against a costly copy, alternating), `b` (depth-only fill at
-//! 2048²), `c` (Phong + PCF, full screen).
+//! shader's `CHEAP_QUADS` against a costly copy, alternating), `a-scale` (the same density of
+//! the same triangles on a target SCALE times smaller each way: what the buffers' and records'
+//! size costs), `a-grid` (every triangle at the same place in its pair of rows and columns: the
+//! same work without the branches that vary), `b` (depth-only fill at 2048²), `c` (Phong + PCF,
+//! full screen).
 
 #[path = "../benches/workloads/mod.rs"]
 mod workloads;
@@ -29,6 +32,40 @@ fn main() {
     match which.as_str() {
         "a" => {
             let (verts, idx) = small_triangles(w, h);
+            small_draws(n, (w, h), &st, exec, &verts, &idx);
+        }
+        // (a)'s triangles (the same legs, in pixels) and density on a target SCALE times
+        // smaller each way: 1/SCALE² of the triangles, the colour, depth and records, so that
+        // more of them stay in the caches; prints the time per 100K triangles (docs/raster.md,
+        // session 26).
+        "a-scale" => {
+            let f: usize = std::env::var("SCALE").ok().and_then(|v| v.parse().ok()).filter(|&f| f >= 1).unwrap_or(2);
+            let (w, h) = (w / f, h / f);
+            let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+            let (mut verts, _) = small_triangles(w, h);
+            verts.truncate(3 * (100_000 / (f * f)));
+            let idx: Vec<u32> = (0..verts.len() as u32).collect();
+            let t = std::time::Instant::now();
+            small_draws(n, (w, h), &st, exec, &verts, &idx);
+            let per = t.elapsed().as_secs_f64() * 1e3 / n.max(1) as f64 * (100_000 * 3 / verts.len()) as f64;
+            println!("a-scale {f}: {per:.2} ms per 100K triangles");
+        }
+        // (a) with each triangle moved (by under two pixels) so that its first corner lies
+        // 0.3 pixels into an even pixel pair both ways: every triangle covers the same
+        // pixels of its block, so coverage, quad counts and loop trips do not vary between
+        // triangles (docs/raster.md, session 26).
+        "a-grid" => {
+            let (mut verts, idx) = small_triangles(w, h);
+            let (sx, sy) = (0.5 * w as f32, 0.5 * h as f32);
+            for t in verts.chunks_mut(3) {
+                let (x, y) = ((t[0][0] + 1.0) * sx, (t[0][1] + 1.0) * sy);
+                let (gx, gy) = ((x / 2.0).floor() * 2.0 + 0.3, (y / 2.0).floor() * 2.0 + 0.3);
+                let (dx, dy) = (gx / sx - 1.0 - t[0][0], gy / sy - 1.0 - t[0][1]);
+                for v in t.iter_mut() {
+                    v[0] += dx;
+                    v[1] += dy;
+                }
+            }
             small_draws(n, (w, h), &st, exec, &verts, &idx);
         }
         // (a)'s triangles in tile order (rows of 64-pixel tiles, then columns, by each
@@ -107,7 +144,7 @@ fn main() {
             }
         }
         other => {
-            eprintln!("raster_profile: unknown workload {other:?} (a, a-sorted, a-cheap, b or c)");
+            eprintln!("raster_profile: unknown workload {other:?} (a, a-sorted, a-cheap, a-scale, a-grid, b or c)");
             std::process::exit(2);
         }
     }
