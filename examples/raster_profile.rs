@@ -39,7 +39,8 @@ fn main() {
         // more of them stay in the caches; prints the time per 100K triangles (docs/raster.md,
         // session 26).
         "a-scale" => {
-            let f: usize = std::env::var("SCALE").ok().and_then(|v| v.parse().ok()).filter(|&f| f >= 1).unwrap_or(2);
+            let f: usize =
+                std::env::var("SCALE").ok().and_then(|v| v.parse().ok()).filter(|f| (1..=16).contains(f)).unwrap_or(2);
             let (w, h) = (w / f, h / f);
             let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
             let (mut verts, _) = small_triangles(w, h);
@@ -47,7 +48,7 @@ fn main() {
             let idx: Vec<u32> = (0..verts.len() as u32).collect();
             let t = std::time::Instant::now();
             small_draws(n, (w, h), &st, exec, &verts, &idx);
-            let per = t.elapsed().as_secs_f64() * 1e3 / n.max(1) as f64 * (100_000 * 3 / verts.len()) as f64;
+            let per = t.elapsed().as_secs_f64() * 1e3 / n.max(1) as f64 * (300_000.0 / verts.len() as f64);
             println!("a-scale {f}: {per:.2} ms per 100K triangles");
         }
         // (a) with each triangle moved (by under two pixels) so that its first corner lies
