@@ -783,13 +783,17 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
     write: bool,
     test: impl Fn(F4, F4) -> u32,
 ) {
-    // The tile's buffers as arrays (`QuadBuffers`), and every quad's first pixel bounded by
-    // the last a quad can have (a no-op: a covered quad lies in the tile), so that the
-    // compiler sees each access in bounds and checks none (two compare-and-branch pairs a
-    // quad, one more a shaded quad).
+    // The tile's buffers as arrays (`QuadBuffers`), and every quad's first pixel kept to the
+    // places a quad's first pixel can have, an even row and an even column of the tile, by
+    // masking the offset's bits (a no-op: a covered quad lies in the tile, at even
+    // coordinates), so that the compiler sees each access in bounds and checks none (two
+    // compare-and-branch pairs a quad, one more a shaded quad). (One `and`; bounding the
+    // offset by the last quad's, a `min`, took three instructions a quad.)
     let QuadBuffers { depth, color } = bufs;
-    // (The quad at (TILE − 2, TILE − 2), the last one's first pixel.)
-    const LAST_QUAD: usize = TILE_PIXELS - TILE - 2;
+    const _: () = assert!(TILE.is_power_of_two() && TILE_PIXELS == TILE * TILE);
+    // Even rows and even columns: the highest is the quad at (TILE − 2, TILE − 2), the last
+    // one's first pixel, and its pixels end at TILE_PIXELS.
+    const QUAD_PLACES: usize = (TILE - 2) * TILE + (TILE - 2);
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
@@ -827,8 +831,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
         let zp = z_plane.at4(rx, ry);
         let z = [clamp_depth(zp[0]), clamp_depth(zp[1]), clamp_depth(zp[2]), clamp_depth(zp[3])];
         let at = block_at + step.at as usize;
-        debug_assert!(at == r.local(xq, yq) && at <= LAST_QUAD, "a covered quad lies in its tile");
-        let base = at.min(LAST_QUAD);
+        debug_assert!(at == r.local(xq, yq) && at & !QUAD_PLACES == 0, "a covered quad lies in its tile");
+        let base = at & QUAD_PLACES;
         let q = &mut depth[base..base + TILE + 2];
         let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;
