@@ -436,14 +436,8 @@ impl Bins {
             self.entries.push((e, t));
             return;
         }
+        let b = b();
         self.entries.push((e, MANY));
-        self.count_many(b());
-    }
-
-    /// An entry of `MANY` tiles: its box kept (in the order of those entries) and counted in
-    /// every tile it reaches.
-    #[inline(always)]
-    fn count_many(&mut self, b: [i32; 4]) {
         self.boxes.push(b);
         let (xs, ys) = Self::tiles_of(b, self.tx, self.ty);
         for y in ys {
@@ -451,21 +445,6 @@ impl Bins {
                 self.counts[y as usize * self.tx + x as usize + 1] += 1;
             }
         }
-    }
-
-    /// `push_in` of entries `first` … `first + 3`, entry `first + l` in tile `t[l]` or, `MANY`,
-    /// in the tiles its box `b(l)` reaches.
-    #[inline(always)]
-    fn push_four(&mut self, first: u32, t: [u32; 4], b: impl Fn(usize) -> [i32; 4]) {
-        for l in 0..4 {
-            if t[l] != MANY {
-                self.counts[t[l] as usize + 1] += 1;
-            } else {
-                self.count_many(b(l));
-            }
-        }
-        let e = |l: usize| (first + l as u32, t[l]);
-        self.entries.extend_from_slice(&[e(0), e(1), e(2), e(3)]);
     }
 
     /// The tile of each of four boxes (columns x0, y0, x1, y1 of lanes, as `Fours` holds
@@ -615,17 +594,10 @@ impl<'a, const V: usize> Records<'a, V> {
         }
         let mut i = self.ntris;
         let tiles = bins.tiles4(&f.bbox);
-        if f.live == [true; 4] {
-            // (Four drawn triangles, nearly every four of a mesh: their entries pushed at once
-            // rather than by `push_in` lane by lane.)
-            bins.push_four(RECORD | i as u32, tiles, |l| f.bbox_of(l));
-            i += 4;
-        } else {
-            for l in 0..4 {
-                if f.live[l] {
-                    bins.push_in(RECORD | i as u32, tiles[l], || f.bbox_of(l));
-                    i += 1;
-                }
+        for l in 0..4 {
+            if f.live[l] {
+                bins.push_in(RECORD | i as u32, tiles[l], || f.bbox_of(l));
+                i += 1;
             }
         }
         // SAFETY: the caller's CPU has AVX2; one slot for each live lane.
@@ -1265,8 +1237,8 @@ mod tests {
 
     /// Each tile's list holds exactly the entries whose box reaches it, in the order they
     /// were pushed, whether pushed with their box (`Bins::push`) or with their tiles found
-    /// four at a time (`Bins::tiles4`, then `push_in` one by one or `push_four` for a whole
-    /// four), with boxes of one tile and of many, partly or wholly outside the target.
+    /// four at a time (`Bins::tiles4`, then `push_in`), with boxes of one tile and of many,
+    /// partly or wholly outside the target.
     #[test]
     fn bins_file_each_entry_in_its_tiles_in_order() {
         let (tx, ty) = (5usize, 3usize);
@@ -1286,19 +1258,12 @@ mod tests {
                 })
                 .collect();
             let mut bins = Bins::take(tx, ty, n);
-            // 0: `push`; 1: `tiles4` and `push_in`; 2: `tiles4` and `push_four` (a short last
-            // four by `push_in`).
-            let mode = round % 3;
-            let in_lanes = mode != 0;
+            let in_lanes = round % 2 == 1;
             for (k, four) in boxes.chunks(4).enumerate() {
                 if in_lanes {
                     // Lanes past the end are dropped ones: their boxes are computed and unused.
                     let col = |c: usize| std::array::from_fn(|l| four.get(l).map_or(0, |b| b[c]));
                     let tiles = bins.tiles4(&[col(0), col(1), col(2), col(3)]);
-                    if mode == 2 && four.len() == 4 {
-                        bins.push_four(4 * k as u32, tiles, |l| four[l]);
-                        continue;
-                    }
                     for (l, b) in four.iter().enumerate() {
                         bins.push_in((4 * k + l) as u32, tiles[l], || *b);
                     }
@@ -1317,7 +1282,7 @@ mod tests {
                         |b: &[i32; 4]| b[0] < t * (x + 1) && b[2] > t * x && b[1] < t * (y + 1) && b[3] > t * y;
                     let want: Vec<u32> = (0..n as u32).filter(|&e| reaches(&boxes[e as usize])).collect();
                     let tile = y as usize * tx + x as usize;
-                    assert_eq!(batch.tile_list(tile), &want[..], "round {round}, tile ({x}, {y}), mode {mode}");
+                    assert_eq!(batch.tile_list(tile), &want[..], "round {round}, tile ({x}, {y}), lanes {in_lanes}");
                 }
             }
             batch.records.give();

@@ -446,18 +446,12 @@ pub(crate) unsafe fn write_kept<const V: usize>(f: &Fours<V>, slots: &mut [TriRe
     // Where each lane's record goes: the next slot, or (a lane not drawn) a scratch record.
     let mut scratch = std::mem::MaybeUninit::<TriRecord<V>>::uninit();
     let base = slots.as_mut_ptr() as *mut u8;
-    let slot = |k: usize| base.wrapping_add(k * std::mem::size_of::<TriRecord<V>>());
     let mut dst = [scratch.as_mut_ptr() as *mut u8; 4];
-    if f.live == [true; 4] {
-        // (Nearly every four: the lanes' slots in order, without a test per lane.)
-        dst = std::array::from_fn(slot);
-    } else {
-        let mut k = 0;
-        for l in 0..4 {
-            if f.live[l] {
-                dst[l] = slot(k);
-                k += 1;
-            }
+    let mut k = 0;
+    for l in 0..4 {
+        if f.live[l] {
+            dst[l] = base.wrapping_add(k * std::mem::size_of::<TriRecord<V>>());
+            k += 1;
         }
     }
     // The header: eight i32 columns (the coordinates, then the box as `TriRecord::new` packs
