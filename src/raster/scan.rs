@@ -790,10 +790,11 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
     // compare-and-branch pairs a quad, one more a shaded quad). (One `and`; bounding the
     // offset by the last quad's, a `min`, took three instructions a quad.)
     let QuadBuffers { depth, color } = bufs;
-    const _: () = assert!(TILE.is_power_of_two() && TILE_PIXELS == TILE * TILE);
     // Even rows and even columns: the highest is the quad at (TILE − 2, TILE − 2), the last
-    // one's first pixel, and its pixels end at TILE_PIXELS.
+    // one's first pixel, and its pixels end at TILE_PIXELS (so every masked offset's quad is in
+    // bounds: what the compiler needs).
     const QUAD_PLACES: usize = (TILE - 2) * TILE + (TILE - 2);
+    const _: () = assert!(TILE.is_power_of_two() && QUAD_PLACES + TILE + 2 == TILE_PIXELS);
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
     const LANE_X: [f64; 4] = [0.5, 1.5, 0.5, 1.5];
     const LANE_Y: [f64; 4] = [0.5, 0.5, 1.5, 1.5];
