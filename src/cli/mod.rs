@@ -13,6 +13,10 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "prtref", version, about)]
 pub struct Cli {
+    /// The rasterizer engine: fast (the default) or spec, the specification engine (the same
+    /// bytes, slower; docs/raster.md). Also PRTREF_RASTER.
+    #[arg(long, global = true, value_name = "ENGINE", value_parser = prtref::raster::Engine::parse)]
+    pub raster: Option<prtref::raster::Engine>,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -50,6 +54,9 @@ pub enum Failure {
 }
 
 pub fn run(cli: Cli) -> Result<(), Failure> {
+    if let Some(e) = cli.raster {
+        prtref::raster::Engine::set_default(e);
+    }
     match cli.command {
         Command::Sh { command } => sh::run(command),
         Command::Precompute(a) => precompute::run(a),

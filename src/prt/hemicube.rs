@@ -108,10 +108,10 @@ fn may_cover_a_centre(k: usize, loc: &[[f64; 4]; 3], r: f64, near: f64) -> bool 
     let m = 0.01 + 1e-6 * hi[0].abs().max(hi[1].abs()).max(lo[0].abs()).max(lo[1].abs());
     // A centre i + 0.5 lies in [lo − m, hi + m].
     let has = |a: f64, b: f64| {
-        let lo = crate::raster::setup::floor_i64(a - m - 0.5);
+        let lo = crate::raster::window::floor_i64(a - m - 0.5);
         // ⌈a − m − 0.5⌉ ≤ ⌊b + m − 0.5⌋
         let first = if (lo as f64) < a - m - 0.5 { lo + 1 } else { lo };
-        crate::raster::setup::floor_i64(b + m - 0.5) >= first
+        crate::raster::window::floor_i64(b + m - 0.5) >= first
     };
     has(lo[0], hi[0]) && has(lo[1], hi[1])
 }

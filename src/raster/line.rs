@@ -8,14 +8,8 @@
 //! endpoints (a tie at an integer y goes to the upper row). Width 1, no stipple, no smoothing.
 //! Varyings are perspective-correct along the line; depth is linear; derivatives are 0.
 
-use super::fragment::write_color;
-use super::scan::TileRect;
-use super::setup::{SUB, SUBPIXEL_BITS, WinVert, floor_div_pow2};
-use super::shader::{Fragment, FragmentShader};
-use super::state::RasterState;
-use super::target::TileMut;
-
-const HALF: i64 = SUB / 2;
+use super::spec::depth_clamp;
+use super::window::{HALF, SUB, SUBPIXEL_BITS, WinVert, floor_div_pow2};
 
 #[derive(Clone, Copy, Debug)]
 pub struct Line<const V: usize> {
@@ -82,54 +76,23 @@ impl<const V: usize> Line<V> {
             if self.x_major { f(m, minor, t) } else { f(minor, m, t) }
         }
     }
-}
 
-pub(crate) fn raster_line<const V: usize, FS: FragmentShader<V>>(
-    tile: &mut TileMut,
-    r: &TileRect,
-    line: &Line<V>,
-    state: &RasterState,
-    fs: &FS,
-    flat_mask: u64,
-) {
-    let Some((x0, y0, x1, y1)) = r.clip(line.bbox) else { return };
-    let (m_lo, m_hi) = if line.x_major { (x0, x1) } else { (y0, y1) };
-    let color_needed = tile.color.is_some() && state.color_mask.iter().any(|&m| m);
-    let (a, b) = (&line.a, &line.b);
-    line.for_each_pixel(m_lo, m_hi, |x, y, t| {
-        if x < x0 || x >= x1 || y < y0 || y >= y1 {
-            return;
-        }
-        let zf = a.z + t * (b.z - a.z) + line.z_offset;
-        let z = super::scan::clamp_depth(zf);
-        let i = r.local(x, y);
-        let iw = a.inv_w + t * (b.inv_w - a.inv_w);
-        let mut var = [0f32; V];
-        for k in 0..V {
-            var[k] = if flat_mask & (1 << k) != 0 {
-                line.flat[k]
+    /// The window depth, 1/w and varyings of the fragment at `t` along the line (the
+    /// parameter `for_each_pixel` gives): depth linear in window space plus the polygon's
+    /// offset, clamped to [0, 1]; varyings perspective-correct, (f/w)(t) / (1/w)(t); those with
+    /// bit k of `flat_mask` the provoking vertex's.
+    #[inline]
+    pub fn fragment(&self, t: f64, flat_mask: u64) -> (f32, f64, [f32; V]) {
+        let (a, b) = (&self.a, &self.b);
+        let z = depth_clamp(a.z + t * (b.z - a.z) + self.z_offset);
+        let inv_w = a.inv_w + t * (b.inv_w - a.inv_w);
+        let var = std::array::from_fn(|k| {
+            if flat_mask & (1 << k) != 0 {
+                self.flat[k]
             } else {
-                ((a.var_w[k] + t * (b.var_w[k] - a.var_w[k])) / iw) as f32
-            };
-        }
-        let early = !FS::DISCARDS;
-        if early && (!tile.depth_stencil(i, state, line.front, z) || !color_needed) {
-            return;
-        }
-        let quad = [var; 4];
-        let frag = Fragment {
-            frag_coord: [x as f32 + 0.5, y as f32 + 0.5, z, iw as f32],
-            front_facing: line.front,
-            varyings: var,
-            quad: &quad,
-            lane: 0,
-        };
-        let Some(c) = fs.shade(&frag) else { return };
-        if !early && !tile.depth_stencil(i, state, line.front, z) {
-            return;
-        }
-        if let Some(col) = tile.color.as_deref_mut() {
-            write_color(&mut col[i], c, state.color_mask);
-        }
-    });
+                ((a.var_w[k] + t * (b.var_w[k] - a.var_w[k])) / inv_w) as f32
+            }
+        });
+        (z, inv_w, var)
+    }
 }

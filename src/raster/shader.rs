@@ -9,7 +9,7 @@
 //! finite differences across the quad (GLSL's dFdxFine/dFdyFine). Shaders are pure functions,
 //! so not computing a helper lane's colour — it is never written — is the same as running it.
 
-use super::setup::Plane;
+use super::window::Plane;
 
 /// What a vertex shader produces.
 #[derive(Clone, Copy, Debug, PartialEq)]

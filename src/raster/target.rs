@@ -318,6 +318,25 @@ impl Framebuffer {
     }
 }
 
+/// One pixel's attachments, as the specification engine writes them.
+pub(crate) struct PixelMut<'a> {
+    pub color: Option<&'a mut [f32; 4]>,
+    pub depth: Option<&'a mut f32>,
+    pub stencil: Option<&'a mut u8>,
+}
+
+impl Framebuffer {
+    /// Pixel (x, y)'s attachments, its tile marked as written. The target's pending clears
+    /// must have been resolved (`resolve_clears`).
+    #[inline]
+    pub(crate) fn pixel_mut(&mut self, x: usize, y: usize) -> PixelMut<'_> {
+        let i = self.index(x, y);
+        debug_assert!(self.pending[i / TILE_PIXELS] == 0, "a pixel written before its tile's clear");
+        self.dirty[i / TILE_PIXELS] = 0b111;
+        PixelMut { color: self.color.get_mut(i), depth: self.depth.get_mut(i), stencil: self.stencil.get_mut(i) }
+    }
+}
+
 fn color_bits(c: [f32; 4]) -> u128 {
     c.iter().enumerate().fold(0, |acc, (k, v)| acc | (v.to_bits() as u128) << (32 * k))
 }

@@ -13,9 +13,9 @@
 //!   used. RGBA8 levels are rounded back to 8 bits, as glGenerateMipmap stores them.
 //! - Shadow lookups with q = 0 or non-finite coordinates return 1 (unshadowed).
 
-use super::setup::floor_i64;
 use super::state::CompareFunc;
 use super::target::{Framebuffer, TILE, TILE_PIXELS};
+use super::window::floor_i64;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

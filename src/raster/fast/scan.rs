@@ -7,13 +7,13 @@
 //! discard → no shading at all (depth/stencil spans); no discard → early depth/stencil, then
 //! shading of the survivors; discard → shading first, tests after.
 
-use super::fragment::write_color;
 use super::isa::Isa;
-use super::lanes::{F4, M4};
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
-use super::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
-use super::state::RasterState;
-use super::target::{TILE, TILE_PIXELS, TileMut};
+use crate::raster::fragment::write_color;
+use crate::raster::lanes::{F4, M4};
+use crate::raster::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
+use crate::raster::state::RasterState;
+use crate::raster::target::{TILE, TILE_PIXELS, TileMut};
 
 /// Window depth at a pixel centre offset (rx, ry) from the triangle's origin, clamped to the
 /// depth range [0, 1] (only polygon offset or rounding can leave it) and stored as f32.
@@ -377,7 +377,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
                     depth_rows::<AVX2>(depth, r, tri, x0, x1, y0, y1, state.depth_write, $test4)
                 };
             }
-            use super::state::CompareFunc as F;
+            use crate::raster::state::CompareFunc as F;
             match state.depth_func {
                 F::Never => {}
                 F::Less => rows!(|z: F4, d: F4| z.lt(d)),
@@ -529,7 +529,7 @@ fn depth_block(
     x0: i64,
     y0: i64,
     y1: i64,
-    func: super::state::CompareFunc,
+    func: crate::raster::state::CompareFunc,
 ) {
     const N: usize = MASK_COLUMNS as usize;
     let (ox, oy) = (tri.origin[0], tri.origin[1]);
@@ -684,7 +684,7 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
             }
         };
     }
-    use super::state::CompareFunc as F;
+    use crate::raster::state::CompareFunc as F;
     match state.depth_func {
         // No fragment passes: nothing is written.
         F::Never => {}

@@ -27,9 +27,9 @@
 
 use super::isa::Isa;
 use super::setup::{HALF, MAX_WINDOW, Plane, SNAP_M, SUB, SUBPIXEL_BITS, TriRecord};
-use super::shader::{VertexShader, VsOut};
-use super::state::{CullFace, FrontFace, RasterState, Viewport};
 use super::{Assembled, RECORD, assemble_triangle};
+use crate::raster::shader::{VertexShader, VsOut};
+use crate::raster::state::{CullFace, FrontFace, RasterState, Viewport};
 
 /// Window coordinates the lanes take: |xw|, |yw| below 2^17 pixels, so that the snapped
 /// coordinates (below 2^25 sub-pixels) and the doubled area (below 2^53) are exact integers
@@ -627,7 +627,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
 mod tests {
     use super::*;
     use crate::raster::clip::ClipVert;
-    use crate::raster::setup::{setup_triangle, to_window};
+    use crate::raster::fast::setup::{setup_triangle, to_window};
     use crate::raster::state::PolygonOffset;
 
     /// The one-triangle path for a triangle `setup4` takes: its window vertices, its setup,
