@@ -9,13 +9,12 @@
 //! The two give the same colour, depth and stencil bytes for every draw, on any thread count
 //! and instruction set (`tests/raster_equivalence.rs`). What they share is plain already:
 //! GL state (`state`), targets (`target`), the shader interface (`shader`, `lanes`),
-//! clipping (`clip`), the per-fragment operations (`fragment`), the line rule (`line`),
+//! clipping (`clip`), the line rule (`line`),
 //! texture sampling (`texture`) and the window-space data (`window`).
 
 mod arena;
 pub mod clip;
 pub mod fast;
-pub mod fragment;
 pub mod lanes;
 pub mod line;
 pub mod shader;
@@ -32,6 +31,7 @@ pub use state::{
 };
 pub use target::{Attachments, Framebuffer, TILE};
 
+use std::cell::Cell;
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -63,6 +63,11 @@ pub enum Engine {
 /// `Engine::set_default`'s choice: 0 none, else 1 + the engine's number.
 static CHOSEN: AtomicU8 = AtomicU8::new(0);
 
+thread_local! {
+    /// `Engine::with`'s choice on this thread.
+    static OVERRIDE: Cell<Option<Engine>> = const { Cell::new(None) };
+}
+
 impl Engine {
     /// Its name, as `--raster` and `PRTREF_RASTER` take it.
     pub fn name(self) -> &'static str {
@@ -81,10 +86,13 @@ impl Engine {
         }
     }
 
-    /// What `draw` uses: the engine `set_default` chose, else the one the environment
-    /// variable `PRTREF_RASTER` names (read once; a name it does not know is said on stderr
-    /// and ignored), else `Fast`.
+    /// What `draw` uses: the `with` in force on this thread, else the engine `set_default`
+    /// chose, else the one the environment variable `PRTREF_RASTER` names (read once; a name
+    /// it does not know is said on stderr and ignored), else `Fast`.
     pub fn current() -> Engine {
+        if let Some(e) = OVERRIDE.with(Cell::get) {
+            return e;
+        }
         match CHOSEN.load(Ordering::Relaxed) {
             1 => Engine::Fast,
             2 => Engine::Spec,
@@ -105,6 +113,19 @@ impl Engine {
     /// `--raster`).
     pub fn set_default(e: Engine) {
         CHOSEN.store(1 + e as u8, Ordering::Relaxed);
+    }
+
+    /// Runs `f` with the draws it calls on this thread drawn by `self` (draws on other
+    /// threads, such as the hemi-cube's on rayon's workers, keep the default).
+    pub fn with<R>(self, f: impl FnOnce() -> R) -> R {
+        struct Restore(Option<Engine>);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                OVERRIDE.with(|o| o.set(self.0));
+            }
+        }
+        let _restore = Restore(OVERRIDE.with(|o| o.replace(Some(self))));
+        f()
     }
 }
 

@@ -399,7 +399,7 @@ impl TileMut<'_> {
     pub fn depth_stencil(&mut self, i: usize, state: &super::state::RasterState, front: bool, z: f32) -> bool {
         let d = self.depth.as_deref_mut().map(|d| &mut d[i]);
         let s = self.stencil.as_deref_mut().map(|s| &mut s[i]);
-        super::fragment::depth_stencil(state, front, z, d, s)
+        super::fast::fragment::depth_stencil(state, front, z, d, s)
     }
 }
 

@@ -1,6 +1,6 @@
 //! Lines in a tile (`raster::line`'s rule, for the tiles' walk).
 
-use crate::raster::fragment::write_color;
+use super::fragment::write_color;
 use crate::raster::line::Line;
 use crate::raster::shader::{Fragment, FragmentShader};
 use crate::raster::state::RasterState;

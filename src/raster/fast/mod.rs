@@ -14,6 +14,7 @@
 //! submission order, and the bytes are the same for any thread count. The serial and parallel
 //! executions run the same per-tile code.
 
+pub mod fragment;
 pub mod isa;
 pub(crate) mod line;
 pub mod scan;
@@ -811,14 +812,7 @@ fn assemble_triangle<const V: usize>(
             // The offset of the polygon: its slope from a setup of the whole (unclipped-facing)
             // triangle, its r from its depths.
             let z_offset = state.polygon_offset.map_or(0.0, |o| {
-                let t = setup_triangle(
-                    [&poly[0], &poly[1], &poly[2]],
-                    CullFace::None,
-                    FrontFace::Ccw,
-                    None,
-                    [i64::MIN / 4, i64::MIN / 4, i64::MAX / 4, i64::MAX / 4],
-                );
-                let m = t.map_or(0.0, |t| t.geom.z.dx.abs().max(t.geom.z.dy.abs()));
+                let m = setup::depth_slope([&poly[0], &poly[1], &poly[2]]);
                 let zmax = poly.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
                 m * o.factor as f64 + setup::offset_unit_r(zmax) * o.units as f64
             });

@@ -7,9 +7,9 @@
 //! discard → no shading at all (depth/stencil spans); no discard → early depth/stencil, then
 //! shading of the survivors; discard → shading first, tests after.
 
+use super::fragment::write_color;
 use super::isa::Isa;
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
-use crate::raster::fragment::write_color;
 use crate::raster::lanes::{F4, M4};
 use crate::raster::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use crate::raster::state::RasterState;

@@ -616,6 +616,25 @@ pub fn setup_geometry<const V: usize>(
     Some((TriGeom { ea, eb, ec, bbox, origin: [x0, y0], z, inv_w, front }, PlaneSource { v, d, inv_d }))
 }
 
+/// max(|∂z/∂x|, |∂z/∂y|) of the depth plane of a triangle of window vertices in submission
+/// order (polygon mode LINE's offset slope, over a polygon's first three vertices), from the
+/// plane `setup_geometry` would set up; 0 for zero area.
+pub fn depth_slope<const V: usize>(v: [&WinVert<V>; 3]) -> f64 {
+    let xy = [[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]];
+    let a2 = (xy[1][0] - xy[0][0]) as i128 * (xy[2][1] - xy[0][1]) as i128
+        - (xy[2][0] - xy[0][0]) as i128 * (xy[1][1] - xy[0][1]) as i128;
+    if a2 == 0 {
+        return 0.0;
+    }
+    let order = canonical_order(xy, if a2 < 0 { -1 } else { 1 });
+    let v = [v[order[0]], v[order[1]], v[order[2]]];
+    let s = SUB as f64;
+    let (x1, y1) = ((v[1].x - v[0].x) as f64 / s, (v[1].y - v[0].y) as f64 / s);
+    let (x2, y2) = ((v[2].x - v[0].x) as f64 / s, (v[2].y - v[0].y) as f64 / s);
+    let z = plane_of(v[0].z, v[1].z, v[2].z, [x1, y1, x2, y2], (s * s) / a2.unsigned_abs() as f64);
+    z.dx.abs().max(z.dy.abs())
+}
+
 impl<const V: usize> Tri<V> {
     /// Makes the varyings with bit k of `mask` flat, with the provoking vertex's `values`.
     #[inline]

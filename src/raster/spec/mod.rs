@@ -5,7 +5,7 @@
 //! divide, viewport, snap (`setup::to_window`) → facing and culling (`setup::cull`) →
 //! canonical order and planes (`setup::setup`) → for each 2×2 quad of the pixel box, each
 //! covered pixel (`setup::covers`) → its depth (`depth`), varyings (`interpolate`) and
-//! shading → the per-fragment operations in GL's order (`fragment`, shared). Lines follow
+//! shading → the per-fragment operations in GL's order (`fragment_ops`). Lines follow
 //! `line::Line`'s rule (shared).
 //!
 //! What it draws is the definition of what `raster::draw` draws: the fast engine
@@ -17,10 +17,9 @@
 pub mod setup;
 
 use super::clip::{ClipVert, MAX_POLY, clip_line, clip_triangle, outcode};
-use super::fragment::{depth_stencil, write_color};
 use super::line::Line;
 use super::shader::{Fragment, FragmentShader, VertexShader, VsOut};
-use super::state::{PolygonMode, RasterState};
+use super::state::{CompareFunc, PolygonMode, RasterState, StencilFace, StencilOp};
 use super::target::Framebuffer;
 use super::window::{Plane, WinVert};
 use super::{DrawStats, Topology};
@@ -294,9 +293,10 @@ fn lane<const V: usize, FS>(t: &Triangle<V>, f: &Frag<FS>, provoking: &[f32; V],
     Lane { frag_coord: [x as f32 + 0.5, y as f32 + 0.5, depth(&t.z, rx, ry), inv_w as f32], varyings }
 }
 
-/// The per-fragment operations after shading, in GL's order (GL 4.6 §17.3): stencil test,
-/// depth test, stencil update (`fragment::depth_stencil`), then the colour write through the
-/// colour mask (§17.4.2). `color` is None when no colour is written.
+/// The per-fragment operations after shading, in GL's order (GL 4.6 §17.3): the stencil
+/// test, the depth test, the stencil update by their outcome, the depth write, then the colour
+/// write through the colour mask (§17.4.2). `color` is None when no colour is written. A
+/// disabled test passes and writes nothing; so does a test whose buffer the target lacks.
 fn fragment_ops(
     fb: &mut Framebuffer,
     state: &RasterState,
@@ -306,12 +306,52 @@ fn fragment_ops(
     z: f32,
     color: Option<[f32; 4]>,
 ) {
+    let face = if front { &state.stencil_front } else { &state.stencil_back };
     let px = fb.pixel_mut(x as usize, y as usize);
-    if depth_stencil(state, front, z, px.depth, px.stencil)
-        && let (Some(dst), Some(c)) = (px.color, color)
+    let mut stencil = px.stencil.filter(|_| state.stencil_test);
+    if let Some(s) = stencil.as_deref_mut()
+        && !stencil_test(face, *s)
     {
-        write_color(dst, c, state.color_mask);
+        *s = stencil_update(face, *s, face.sfail);
+        return;
     }
+    let depth = px.depth.filter(|_| state.depth_test);
+    let depth_passes = depth.as_deref().is_none_or(|&stored| depth_test(state.depth_func, z, stored));
+    if let Some(s) = stencil {
+        *s = stencil_update(face, *s, if depth_passes { face.dppass } else { face.dpfail });
+    }
+    if !depth_passes {
+        return;
+    }
+    if let Some(d) = depth
+        && state.depth_write
+    {
+        *d = z;
+    }
+    if let (Some(dst), Some(c)) = (px.color, color) {
+        for k in 0..4 {
+            if state.color_mask[k] {
+                dst[k] = c[k];
+            }
+        }
+    }
+}
+
+/// The stencil test (GL 4.6 §17.3.3): (reference & mask) FUNC (stored & mask), with the state
+/// of the fragment's face.
+pub fn stencil_test(face: &StencilFace, stored: u8) -> bool {
+    face.func.test(face.reference & face.mask, stored & face.mask)
+}
+
+/// A stencil operation's result, written through the face's write mask (GL 4.6 §17.3.3).
+pub fn stencil_update(face: &StencilFace, stored: u8, op: StencilOp) -> u8 {
+    let v = op.apply(stored, face.reference);
+    (stored & !face.write_mask) | (v & face.write_mask)
+}
+
+/// The depth test (GL 4.6 §17.3.4): the fragment's depth FUNC the stored depth.
+pub fn depth_test(func: CompareFunc, z: f32, stored: f32) -> bool {
+    func.test(z, stored)
 }
 
 /// A line's fragments (`Line::for_each_pixel`'s rule), each shaded alone: its derivatives

@@ -4,7 +4,7 @@
 //! GL's rules kept here: with the depth test disabled the depth buffer is neither tested nor
 //! written; a missing depth or stencil buffer makes that test pass and its writes vanish.
 
-use super::state::RasterState;
+use crate::raster::state::RasterState;
 
 /// Runs the stencil and depth tests for one fragment of window depth `z` and applies their
 /// updates. Returns whether the fragment survives to the colour write.
