@@ -45,8 +45,10 @@ enum Kind {
     ShadowNearest,
     /// A depth compare of a shadow map, LINEAR (PCF).
     ShadowLinear,
-    /// The same, with a quad form (`shade_quad`) that samples the four lanes at once
-    /// (`Texture::shadow_proj4`), as the Fig. 9 shader does; the spec engine runs `shade`.
+    /// A depth compare, LINEAR, of a power-of-two shadow map that is a depth attachment
+    /// (tiled storage, one tile still holding its clear value), with a quad form
+    /// (`shade_quad`) that samples the four lanes at once (`Texture::shadow_proj4`), as the
+    /// Fig. 9 shader does; the spec engine runs `shade`.
     ShadowQuad,
     /// gl_FragCoord and gl_FrontFacing.
     FragCoord,
@@ -54,12 +56,13 @@ enum Kind {
     Partial,
 }
 
-const KINDS: [Kind; 7] = [
+const KINDS: [Kind; 8] = [
     Kind::Plain,
     Kind::Derivatives,
     Kind::Texture,
     Kind::ShadowNearest,
     Kind::ShadowLinear,
+    Kind::ShadowQuad,
     Kind::FragCoord,
     Kind::Partial,
 ];
@@ -68,6 +71,9 @@ const KINDS: [Kind; 7] = [
 struct Textures {
     color: Texture,
     shadow: Texture,
+    /// 128 × 64, drawn by the spec engine into a depth attachment: random triangles over
+    /// its left tile, the right tile left at its clear value.
+    shadow_map: Texture,
 }
 
 fn textures() -> &'static Textures {
@@ -77,7 +83,26 @@ fn textures() -> &'static Textures {
         let texels: Vec<[u8; 4]> = (0..32 * 16).map(|_| [0, 1, 2, 3].map(|_| (rng.next() & 0xff) as u8)).collect();
         let color = Texture::rgba8(32, 16, &texels, true).unwrap();
         let depths: Vec<f32> = (0..24 * 20).map(|_| rng.f()).collect();
-        Textures { color, shadow: Texture::r32f(24, 20, &depths, false).unwrap() }
+        let mut fb = Framebuffer::new(128, 64, Attachments::DEPTH).unwrap();
+        fb.clear_depth(0.625);
+        let vertices: Vec<Vert> =
+            (0..24).map(|_| ([rng.f() - 1.0, rng.f() * 2.0 - 1.0, rng.f() * 2.0 - 1.0, 1.0], [0.0; 3])).collect();
+        let indices: Vec<u32> = (0..24).collect();
+        let state = RasterState::new(128, 64).with_depth(CompareFunc::Less, true);
+        draw_with(
+            Engine::Spec,
+            &mut fb,
+            &state,
+            &Vs::<0>,
+            &NoColor,
+            &vertices,
+            &indices,
+            Topology::Triangles,
+            Exec::Serial,
+        )
+        .unwrap();
+        let shadow_map = Texture::from_depth_attachment(fb).unwrap();
+        Textures { color, shadow: Texture::r32f(24, 20, &depths, false).unwrap(), shadow_map }
     })
 }
 
@@ -109,7 +134,8 @@ impl<const DISCARDS: bool> FragmentShader<3> for Fs<DISCARDS> {
             }
             Kind::ShadowNearest | Kind::ShadowLinear | Kind::ShadowQuad => {
                 let filter = if self.kind == Kind::ShadowNearest { Filter::Nearest } else { Filter::Linear };
-                let s = t.shadow.shadow_proj(&Sampler::shadow(filter), [v[0], v[1], v[2], 1.0]);
+                let map = if self.kind == Kind::ShadowQuad { &t.shadow_map } else { &t.shadow };
+                let s = map.shadow_proj(&Sampler::shadow(filter), [v[0], v[1], v[2], 1.0]);
                 [s, v[2], 0.0, 1.0]
             }
             Kind::FragCoord => {
@@ -124,8 +150,8 @@ impl<const DISCARDS: bool> FragmentShader<3> for Fs<DISCARDS> {
             return shader::shade_lanes(self, q, alive);
         }
         let (s, t, r) = (q.varying(0), q.varying(1), q.varying(2));
-        let stpq = std::array::from_fn(|l| [s[l], t[l], r[l], 1.0]);
-        let lit = textures().shadow.shadow_proj4(&Sampler::shadow(Filter::Linear), stpq, alive);
+        let stpq = [s, t, r, [1.0; 4]];
+        let lit = textures().shadow_map.shadow_proj4(&Sampler::shadow(Filter::Linear), stpq, alive);
         std::array::from_fn(|l| alive[l].then_some([lit[l], r[l], 0.0, 1.0]))
     }
 }
@@ -459,11 +485,17 @@ proptest! {
 #[test]
 fn random_cases_reach_every_feature() {
     let (mut drawn, mut lines, mut non_finite, mut offset, mut stencil) = (0, 0, 0, 0, 0);
+    let mut shaded = [0usize; KINDS.len()];
     for seed in 0..200 {
         let case = random_case(seed);
         let r = render(&case, Engine::Spec, Exec::Serial);
         drawn += r.3.iter().map(|s| s.rasterized).sum::<usize>();
         non_finite += r.3.iter().map(|s| s.non_finite).sum::<usize>();
+        for (d, s) in case.draws.iter().zip(&r.3) {
+            if !d.no_color && !d.discards {
+                shaded[KINDS.iter().position(|&k| k == d.kind).unwrap()] += s.rasterized;
+            }
+        }
         for d in &case.draws {
             lines += (d.topology == Topology::Lines || d.state.polygon_mode == PolygonMode::Line) as usize;
             offset += d.state.polygon_offset.is_some() as usize;
@@ -474,6 +506,7 @@ fn random_cases_reach_every_feature() {
         drawn > 2000 && lines > 20 && non_finite > 10 && offset > 50 && stencil > 30,
         "{drawn} {lines} {non_finite} {offset} {stencil}"
     );
+    assert!(shaded.iter().all(|&n| n > 20), "triangles rasterized per shader kind: {shaded:?}");
 }
 
 /// Small shaded triangles with colour writes (the small-triangle quad loop, from records and
