@@ -115,9 +115,10 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         ("total", col(|t| Some(t.total_ms))),
     ];
     let fps = passes[3].1.map_or(0.0, |t| 1000.0 / t.0.max(1e-9));
-    // What the times were measured with: threads, and the inner loops' instruction set (the
-    // same images either way; raster::isa).
+    // What the times were measured with: threads, the rasterizer engine and the fast engine's
+    // instruction set (the same images in every combination; raster::Engine, raster::isa).
     let (threads, isa) = (pool.current_num_threads(), prtref::raster::isa::Isa::current().name());
+    let engine = prtref::raster::Engine::current().name();
     if a.json {
         let items: Vec<String> = passes
             .iter()
@@ -130,7 +131,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             .collect();
         let mem = super::precompute::peak_memory_mib().map_or("null".to_string(), |m| format!("{m:.1}"));
         println!(
-            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, \"threads\": {threads}, \"isa\": \"{isa}\", {}, \"fps\": {fps:.2}, \"peak_memory_mib\": {mem}, \"image\": \"{}\"}}",
+            "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"frames\": {}, \"threads\": {threads}, \"raster\": \"{engine}\", \"isa\": \"{isa}\", {}, \"fps\": {fps:.2}, \"peak_memory_mib\": {mem}, \"image\": \"{}\"}}",
             a.scene.display(),
             a.frames,
             items.join(", "),
@@ -138,7 +139,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         );
     } else {
         println!(
-            "{} {w}×{h}, {} frame(s), {threads} thread(s), inner loops in {isa} → {}",
+            "{} {w}×{h}, {} frame(s), {threads} thread(s), {engine} engine, inner loops in {isa} → {}",
             a.scene.display(),
             a.frames,
             out.display()
