@@ -50,6 +50,7 @@ proptest! {
     /// anywhere twice.
     #[test]
     fn grids_are_watertight(seed in any::<u64>(), n in 2usize..9, x0 in 1.0f32..10.0, y0 in 1.0f32..10.0, sx in 10.0f32..50.0, sy in 10.0f32..50.0) {
+        each_engine_prop(|| {
         let (w, h) = (64, 64);
         let rect = [x0, y0, x0 + sx, y0 + sy];
         let (v, idx) = grid(n, rect, &mut TestRng(seed));
@@ -65,11 +66,14 @@ proptest! {
                 if inside { prop_assert_eq!(c, 1, "pixel ({}, {}) inside but not covered", x, y); }
             }
         }
+            Ok(())
+        })?;
     }
 
     /// Fans around a centre (star polygons, spokes possibly through pixel centres).
     #[test]
     fn fans_are_watertight(seed in any::<u64>(), spokes in 3usize..24, cx in 20.0f32..44.0, cy in 20.0f32..44.0) {
+        each_engine_prop(|| {
         let (w, h) = (64, 64);
         let mut rng = TestRng(seed);
         let mut v = vec![[cx, cy, 0.5, 0.0]];
@@ -112,11 +116,14 @@ proptest! {
                 if ins && !near { prop_assert_eq!(c, 1, "pixel ({}, {}) inside, uncovered", x, y); }
             }
         }
+            Ok(())
+        })?;
     }
 
     /// Rotating a triangle's vertex order (and reversing it, with culling off) changes no byte.
     #[test]
     fn vertex_order_does_not_matter(seed in any::<u64>()) {
+        each_engine_prop(|| {
         let (w, h) = (32, 32);
         let mut rng = TestRng(seed);
         let v: Vec<[f32; 4]> = (0..3).map(|_| [rng.f() * 32.0, rng.f() * 32.0, rng.f(), rng.f()]).collect();
@@ -132,6 +139,8 @@ proptest! {
             prop_assert!(a.0.iter().zip(&b.0).all(|(p, q)| p.map(f32::to_bits) == q.map(f32::to_bits)));
             prop_assert!(a.1.iter().zip(&b.1).all(|(p, q)| p.to_bits() == q.to_bits()));
         }
+            Ok(())
+        })?;
     }
 
     /// Translating the input by whole pixels translates the output exactly. (Positions are on
@@ -139,6 +148,7 @@ proptest! {
     /// in f32 and the input really is translated.)
     #[test]
     fn whole_pixel_translation(seed in any::<u64>(), dx in 0i32..16, dy in 0i32..16) {
+        each_engine_prop(|| {
         let (w, h) = (64, 64);
         let mut rng = TestRng(seed);
         let g = |v: f32| (v * 256.0).round() / 256.0;
@@ -156,91 +166,22 @@ proptest! {
                 prop_assert_eq!(a[y * w + x], b[(y + dy as usize) * w + x + dx as usize], "at ({}, {})", x, y);
             }
         }
+            Ok(())
+        })?;
     }
 }
 
 #[test]
 fn top_left_rule_on_a_shared_diagonal() {
-    // A 4×4 square split along its diagonal, with pixel centres exactly on it.
-    let v = [[0.0, 0.0, 0.5, 0.0], [4.0, 0.0, 0.5, 0.0], [4.0, 4.0, 0.5, 0.0], [0.0, 4.0, 0.5, 0.0]];
-    let s = stencil_count(4, 4, &v.map(|p| [p[0] + 0.5, p[1] + 0.5, p[2], p[3]]), &[0, 1, 2, 0, 2, 3]);
-    // Square [0.5, 4.5]²: centres 0.5 (on the left and bottom edges) and 1.5..3.5 inside.
-    // Left edge is inclusive, bottom edge exclusive: row 0 empty, column 0 covered for rows 1..3.
-    let want = [0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1];
-    assert_eq!(s, want);
-}
-
-/// The inner loops' instruction sets (raster::isa: SSE2, AVX2 and AVX-512, those the CPU has)
-/// give the same bytes: a random scene with depth and stencil, shaded late and early, and a
-/// shared-vertex grid of small triangles drawn depth-only with polygon offset (the shadow
-/// pass's paths).
-#[test]
-fn instruction_sets_give_identical_bytes() {
-    let sets = isa::Isa::available();
-    if sets.len() < 2 {
-        eprintln!("skipped: this CPU has no AVX2, so there is one instruction set only");
-        return;
-    }
-    let (w, h) = (300, 200);
-    let mut rng = TestRng(7);
-    let v: Vec<[f32; 4]> = (0..3000).map(|_| [rng.f() * 300.0, rng.f() * 200.0, rng.f(), rng.f()]).collect();
-    let idx: Vec<u32> = (0..3000).collect();
-    let (gv, gi) = grid(40, [3.0, 2.0, 290.0, 195.0], &mut rng);
-    let gv: Vec<[f32; 4]> = gv.iter().enumerate().map(|(k, p)| [p[0], p[1], (k % 17) as f32 / 17.0, 0.0]).collect();
-    let render = |isa: isa::Isa| {
-        isa.with(|| {
-            let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-            let st = RasterState::new(w, h)
-                .with_depth(CompareFunc::LessEqual, true)
-                .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
-            let vs = WinVs { w: 300.0, h: 200.0 };
-            draw(&mut fb, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
-            draw(&mut fb, &st, &vs, &AttrFsLate, &v[..900], &idx[..900], Topology::Triangles, Exec::Parallel).unwrap();
-            let mut depth = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
-            let mut ds = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
-            ds.polygon_offset = Some(PolygonOffset { factor: 1.5, units: 2.0 });
-            draw(&mut depth, &ds, &vs, &NoColor, &gv, &gi, Topology::Triangles, Exec::Parallel).unwrap();
-            let bits = |d: Vec<f32>| d.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
-            (fb.read_rgba8(), bits(fb.read_depth()), fb.read_stencil(), bits(depth.read_depth()))
-        })
-    };
-    let base = render(isa::Isa::BASELINE);
-    for isa in &sets[1..] {
-        assert!(render(*isa) == base, "{} and the baseline differ", isa.name());
-    }
-    // The scene is not trivial: both draws wrote depth.
-    assert!(base.1.iter().any(|&d| d != 1f32.to_bits()) && base.3.iter().any(|&d| d != 1f32.to_bits()));
-}
-
-/// A draw of 20,000 small triangles (the block path from records) is cut into chunks of
-/// 4,096, 2,500 and 1,024 triangles on 1, 2 and 8 threads (`draw` sizes them by the thread
-/// count): the same bytes every time, and serially.
-#[test]
-fn chunkings_give_identical_bytes() {
-    let (w, h) = (640, 360);
-    let mut rng = TestRng(7);
-    let mut v: Vec<[f32; 4]> = vec![];
-    for _ in 0..20_000 {
-        let (x, y, z, a) = (rng.f() * 630.0, rng.f() * 350.0, rng.f(), rng.f());
-        // Corners on pixel centres now and then (the tie rule on shared edges).
-        let (x, y) = if rng.f() < 0.3 { (x.floor() + 0.5, y.floor() + 0.5) } else { (x, y) };
-        let (dx, dy) = (1.0 + rng.f() * 6.0, 1.0 + rng.f() * 6.0);
-        v.extend([[x, y, z, a], [x + dx, y, z, a], [x, y + dy, z, a]]);
-    }
-    let idx: Vec<u32> = (0..v.len() as u32).collect();
-    let render = |exec: Exec| {
-        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
-        draw(&mut fb, &st, &WinVs { w: w as f32, h: h as f32 }, &AttrFs, &v, &idx, Topology::Triangles, exec).unwrap();
-        color_depth_bits(&fb)
-    };
-    let one = in_pool(1, || render(Exec::Parallel));
-    let drawn = one.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
-    assert!(drawn > w * h / 3, "{drawn} pixels drawn");
-    for t in [2, 8] {
-        assert!(in_pool(t, || render(Exec::Parallel)) == one, "{t} threads differ from 1");
-    }
-    assert!(render(Exec::Serial) == one);
+    each_engine(|| {
+        // A 4×4 square split along its diagonal, with pixel centres exactly on it.
+        let v = [[0.0, 0.0, 0.5, 0.0], [4.0, 0.0, 0.5, 0.0], [4.0, 4.0, 0.5, 0.0], [0.0, 4.0, 0.5, 0.0]];
+        let s = stencil_count(4, 4, &v.map(|p| [p[0] + 0.5, p[1] + 0.5, p[2], p[3]]), &[0, 1, 2, 0, 2, 3]);
+        // Square [0.5, 4.5]²: centres 0.5 (on the left and bottom edges) and 1.5..3.5 inside.
+        // Left edge is inclusive, bottom edge exclusive: row 0 empty, column 0 covered for rows 1..3.
+        let want = [0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1];
+        assert_eq!(s, want);
+    });
 }
 
 /// Every triangle of this draw crosses the near plane and is clipped to a quadrilateral, two
@@ -281,120 +222,6 @@ fn records_past_a_chunks_window_draw_in_order() {
     assert!(in_pool(2, || whole(Exec::Parallel)) == parts, "one draw on two threads and draws of 40 differ");
 }
 
-/// A triangle whose vertices all have w = 1 (an orthographic projection) is drawn without its
-/// 1/w plane (`scan::block_quads`' `AFFINE`): the same bits as the same triangles with every
-/// clip coordinate doubled (w = 2, the same window coordinates and varyings exactly, since
-/// halving is exact), which take the perspective-correct path.
-#[test]
-fn orthographic_triangles_match_the_perspective_path() {
-    let (w, h) = (320, 200);
-    let mut rng = TestRng(11);
-    let mut v: Vec<([f32; 4], f32)> = vec![];
-    for _ in 0..4000 {
-        let (x, y, z) = (rng.f() * 1.9 - 0.95, rng.f() * 1.9 - 0.95, rng.f() * 1.8 - 0.9);
-        let (dx, dy) = (0.01 + rng.f() * 0.04, 0.01 + rng.f() * 0.06);
-        v.extend([([x, y, z, 1.0], rng.f()), ([x + dx, y, z, 1.0], rng.f()), ([x, y + dy, z, 1.0], rng.f())]);
-    }
-    let idx: Vec<u32> = (0..v.len() as u32).collect();
-    let render = |v: &[([f32; 4], f32)]| {
-        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
-        draw(&mut fb, &st, &ClipVs, &AttrFs, v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
-        color_depth_bits(&fb)
-    };
-    let ortho = render(&v);
-    let doubled: Vec<([f32; 4], f32)> = v.iter().map(|&(p, a)| (p.map(|c| 2.0 * c), a)).collect();
-    let drawn = ortho.1.iter().filter(|&&d| d != 1f32.to_bits()).count();
-    assert!(drawn > w * h / 4, "{drawn} pixels drawn");
-    assert!(render(&doubled) == ortho, "w = 1 and w = 2 differ");
-}
-
-#[test]
-fn threads_give_identical_bytes() {
-    let (w, h) = (300, 200);
-    let mut rng = TestRng(42);
-    let v: Vec<[f32; 4]> = (0..3000).map(|_| [rng.f() * 300.0, rng.f() * 200.0, rng.f(), rng.f()]).collect();
-    let idx: Vec<u32> = (0..3000).collect();
-    let render = || {
-        let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-        let st = RasterState::new(w, h)
-            .with_depth(CompareFunc::LessEqual, true)
-            .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
-        draw(&mut fb, &st, &WinVs { w: 300.0, h: 200.0 }, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel)
-            .unwrap();
-        (fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>(), fb.read_stencil())
-    };
-    let one = in_pool(1, render);
-    for t in [2, 8] {
-        assert!(in_pool(t, render) == one, "{t} threads differ from 1");
-    }
-    // Serial execution runs the same per-tile code.
-    let serial = {
-        let mut fb = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-        let st = RasterState::new(w, h)
-            .with_depth(CompareFunc::LessEqual, true)
-            .with_stencil(StencilFace { dppass: StencilOp::Incr, ..Default::default() });
-        draw(&mut fb, &st, &WinVs { w: 300.0, h: 200.0 }, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial)
-            .unwrap();
-        (fb.read_rgba8(), fb.read_depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>(), fb.read_stencil())
-    };
-    assert!(serial == one);
-}
-
-#[test]
-fn early_and_late_tests_agree() {
-    let (w, h) = (80, 60);
-    let mut rng = TestRng(7);
-    let v: Vec<[f32; 4]> = (0..600).map(|_| [rng.f() * 80.0, rng.f() * 60.0, rng.f(), rng.f()]).collect();
-    let idx: Vec<u32> = (0..600).collect();
-    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true).with_stencil(StencilFace {
-        func: CompareFunc::Less,
-        reference: 1,
-        dppass: StencilOp::Incr,
-        dpfail: StencilOp::Invert,
-        ..Default::default()
-    });
-    let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-    let mut b = a.clone();
-    let vs = WinVs { w: 80.0, h: 60.0 };
-    draw(&mut a, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
-    draw(&mut b, &st, &vs, &AttrFsLate, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
-    assert_eq!(a.read_rgba8(), b.read_rgba8());
-    assert_eq!(a.read_stencil(), b.read_stencil());
-    assert_eq!(a.read_depth(), b.read_depth());
-    // Without a stencil test the early path is the depth test alone: the same again, for
-    // every depth function, with and without depth writes, on these triangles and on small
-    // ones (up to 6 pixels a side: their quads lie in one block of 4×4 quads, scan.rs's
-    // `block_quads`), some at depths equal to the cleared 0.5 for the equality tests.
-    let small: Vec<[f32; 4]> = (0..200)
-        .flat_map(|k| {
-            let (x, y, s) = (rng.f() * 74.0, rng.f() * 54.0, 0.5 + rng.f() * 5.5);
-            let z = if k % 3 == 0 { 0.5 } else { rng.f() };
-            [[x, y, z, rng.f()], [x + s, y + rng.f() * s, z, rng.f()], [x + rng.f() * s, y + s, z, rng.f()]]
-        })
-        .collect();
-    let small_idx: Vec<u32> = (0..small.len() as u32).collect();
-    use CompareFunc::*;
-    for func in [Never, Less, Equal, LessEqual, Greater, NotEqual, GreaterEqual, Always] {
-        for write in [true, false] {
-            for (v, idx, is_small) in [(&v, &idx, false), (&small, &small_idx, true)] {
-                let mut st = RasterState::new(w, h).with_depth(func, write);
-                st.stencil_test = false;
-                let mut a = Framebuffer::new(w, h, Attachments::ALL).unwrap();
-                a.clear_depth(0.5);
-                let mut b = a.clone();
-                draw(&mut a, &st, &vs, &AttrFs, v, idx, Topology::Triangles, Exec::Serial).unwrap();
-                draw(&mut b, &st, &vs, &AttrFsLate, v, idx, Topology::Triangles, Exec::Serial).unwrap();
-                assert_eq!(a.read_rgba8(), b.read_rgba8(), "{func:?} {write}");
-                assert_eq!(a.read_depth(), b.read_depth(), "{func:?} {write}");
-                // (Each small set draws under every function but Never.)
-                let drawn = a.read_rgba8().iter().filter(|p| p[3] != 0).count();
-                assert!(!is_small || (drawn > 0) == (func != Never), "{func:?} {write}: {drawn} drawn");
-            }
-        }
-    }
-}
-
 /// Eye space: camera at the origin looking down −z. The floor y = −1 is a triangle with a
 /// vertex behind the camera, so it crosses the near plane and has a w < 0 vertex.
 struct Persp {
@@ -424,94 +251,98 @@ impl Persp {
 
 #[test]
 fn near_plane_clipping_interpolation_and_depth_are_analytic() {
-    let (w, h) = (96, 64);
-    let (fovy, n, f) = (1.0f64, 0.1, 100.0);
-    let aspect = w as f64 / h as f64;
-    let p = Persp::new(fovy, aspect, n, f);
-    let tri = [[-5.0, -1.0, 2.0], [5.0, -1.0, 2.0], [0.0, -1.0, -50.0]];
-    // Attribute: the eye-space x of the point (linear on the triangle, so perspective-correct
-    // interpolation must reproduce it exactly at every hit point).
-    let verts: Vec<([f32; 4], f32)> = tri.iter().map(|q| (p.clip(*q), q[0] as f32)).collect();
-    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-    let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
-    draw(&mut fb, &st, &ClipVs, &AttrFsLate, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
-    let color = fb.read_color();
-    let depth = fb.read_depth();
-    let t = (fovy / 2.0).tan();
-    // The analytic answer at a window point: ray through it, hit on y = −1, inside the triangle?
-    let hit = |wx: f64, wy: f64| -> Option<(f64, f64)> {
-        let (xn, yn) = (2.0 * wx / w as f64 - 1.0, 2.0 * wy / h as f64 - 1.0);
-        let d = [xn * t * aspect, yn * t, -1.0];
-        if d[1] >= 0.0 {
-            return None;
-        }
-        let s = -1.0 / d[1];
-        let q = [s * d[0], -1.0, s * d[2]];
-        if s < n || s > f {
-            return None;
-        }
-        let e = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (q[2] - a[2]) - (b[2] - a[2]) * (q[0] - a[0]);
-        let (e0, e1, e2) = (e(tri[0], tri[1]), e(tri[1], tri[2]), e(tri[2], tri[0]));
-        let inside = (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0);
-        inside.then_some((q[0], s))
-    };
-    let (mut checked, mut covered) = (0, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
-            let want = hit(cx, cy);
-            // Skip pixels within 0.01 px of a boundary: their coverage is the tie rule's call.
-            let ambiguous = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)]
-                .iter()
-                .any(|(ox, oy)| hit(cx + ox, cy + oy).is_some() != want.is_some());
-            if ambiguous {
-                continue;
+    each_engine(|| {
+        let (w, h) = (96, 64);
+        let (fovy, n, f) = (1.0f64, 0.1, 100.0);
+        let aspect = w as f64 / h as f64;
+        let p = Persp::new(fovy, aspect, n, f);
+        let tri = [[-5.0, -1.0, 2.0], [5.0, -1.0, 2.0], [0.0, -1.0, -50.0]];
+        // Attribute: the eye-space x of the point (linear on the triangle, so perspective-correct
+        // interpolation must reproduce it exactly at every hit point).
+        let verts: Vec<([f32; 4], f32)> = tri.iter().map(|q| (p.clip(*q), q[0] as f32)).collect();
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        let st = RasterState::new(w, h).with_depth(CompareFunc::Less, true);
+        draw(&mut fb, &st, &ClipVs, &AttrFsLate, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+        let color = fb.read_color();
+        let depth = fb.read_depth();
+        let t = (fovy / 2.0).tan();
+        // The analytic answer at a window point: ray through it, hit on y = −1, inside the triangle?
+        let hit = |wx: f64, wy: f64| -> Option<(f64, f64)> {
+            let (xn, yn) = (2.0 * wx / w as f64 - 1.0, 2.0 * wy / h as f64 - 1.0);
+            let d = [xn * t * aspect, yn * t, -1.0];
+            if d[1] >= 0.0 {
+                return None;
             }
-            checked += 1;
-            let i = y * w + x;
-            let got = depth[i] < 1.0;
-            assert_eq!(got, want.is_some(), "coverage at ({x}, {y})");
-            if let Some((ex, s)) = want {
-                covered += 1;
-                let attr = color[i][0] as f64;
-                // Snapping moves vertices by up to 1/512 px, which moves the attribute by up to
-                // its window-space gradient times that; allow twice it plus f32 rounding.
-                let grad = [(0.01, 0.0), (0.0, 0.01)]
+            let s = -1.0 / d[1];
+            let q = [s * d[0], -1.0, s * d[2]];
+            if s < n || s > f {
+                return None;
+            }
+            let e = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (q[2] - a[2]) - (b[2] - a[2]) * (q[0] - a[0]);
+            let (e0, e1, e2) = (e(tri[0], tri[1]), e(tri[1], tri[2]), e(tri[2], tri[0]));
+            let inside = (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0);
+            inside.then_some((q[0], s))
+        };
+        let (mut checked, mut covered) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+                let want = hit(cx, cy);
+                // Skip pixels within 0.01 px of a boundary: their coverage is the tie rule's call.
+                let ambiguous = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)]
                     .iter()
-                    .filter_map(|(ox, oy)| hit(cx + ox, cy + oy).map(|(v, _)| ((v - ex) / 0.01).abs()))
-                    .fold(0.0, f64::max);
-                let tol = 2e-6 * (1.0 + ex.abs()) + 2.0 * grad / 256.0;
-                assert!((attr - ex).abs() < tol, "attribute at ({x}, {y}): {attr} vs {ex} (tol {tol})");
-                // Window depth of eye depth s: z_ndc = (f + n)/(f − n) − 2fn/((f − n)s).
-                let zn = (f + n) / (f - n) - 2.0 * f * n / ((f - n) * s);
-                let zw = 0.5 * zn + 0.5;
-                assert!((depth[i] as f64 - zw).abs() < 2e-6, "depth at ({x}, {y}): {} vs {zw}", depth[i]);
+                    .any(|(ox, oy)| hit(cx + ox, cy + oy).is_some() != want.is_some());
+                if ambiguous {
+                    continue;
+                }
+                checked += 1;
+                let i = y * w + x;
+                let got = depth[i] < 1.0;
+                assert_eq!(got, want.is_some(), "coverage at ({x}, {y})");
+                if let Some((ex, s)) = want {
+                    covered += 1;
+                    let attr = color[i][0] as f64;
+                    // Snapping moves vertices by up to 1/512 px, which moves the attribute by up to
+                    // its window-space gradient times that; allow twice it plus f32 rounding.
+                    let grad = [(0.01, 0.0), (0.0, 0.01)]
+                        .iter()
+                        .filter_map(|(ox, oy)| hit(cx + ox, cy + oy).map(|(v, _)| ((v - ex) / 0.01).abs()))
+                        .fold(0.0, f64::max);
+                    let tol = 2e-6 * (1.0 + ex.abs()) + 2.0 * grad / 256.0;
+                    assert!((attr - ex).abs() < tol, "attribute at ({x}, {y}): {attr} vs {ex} (tol {tol})");
+                    // Window depth of eye depth s: z_ndc = (f + n)/(f − n) − 2fn/((f − n)s).
+                    let zn = (f + n) / (f - n) - 2.0 * f * n / ((f - n) * s);
+                    let zw = 0.5 * zn + 0.5;
+                    assert!((depth[i] as f64 - zw).abs() < 2e-6, "depth at ({x}, {y}): {} vs {zw}", depth[i]);
+                }
             }
         }
-    }
-    assert!(covered > 1500 && checked > 5000, "covered {covered}, checked {checked}");
+        assert!(covered > 1500 && checked > 5000, "covered {covered}, checked {checked}");
+    });
 }
 
 #[test]
 fn huge_coordinates_are_clipped_to_the_analytic_coverage() {
-    let (w, h) = (64, 64);
-    // Clip-space triangle (ortho, w = 1) with vertices at ±1e20: the half-plane y ≥ x·0.5 + c
-    // restricted to the viewport (the third vertex far away keeps the region a half-plane).
-    // (In f32 the line through them is y = x/2 exactly; no pixel centre lies on it.)
-    let a = ([-1e20f32, -0.5e20, 0.0, 1.0], 0.0);
-    let b = ([1e20f32, 0.5e20, 0.0, 1.0], 0.0);
-    let c = ([0.0f32, 1e20, 0.0, 1.0], 0.0);
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &[a, b, c], &[0, 1, 2], Topology::Triangles, Exec::Serial)
-        .unwrap();
-    let s = fb.read_stencil();
-    for y in 0..h {
-        for x in 0..w {
-            let (xn, yn) = (2.0 * (x as f64 + 0.5) / w as f64 - 1.0, 2.0 * (y as f64 + 0.5) / h as f64 - 1.0);
-            let d = yn - 0.5 * xn;
-            assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y})");
+    each_engine(|| {
+        let (w, h) = (64, 64);
+        // Clip-space triangle (ortho, w = 1) with vertices at ±1e20: the half-plane y ≥ x·0.5 + c
+        // restricted to the viewport (the third vertex far away keeps the region a half-plane).
+        // (In f32 the line through them is y = x/2 exactly; no pixel centre lies on it.)
+        let a = ([-1e20f32, -0.5e20, 0.0, 1.0], 0.0);
+        let b = ([1e20f32, 0.5e20, 0.0, 1.0], 0.0);
+        let c = ([0.0f32, 1e20, 0.0, 1.0], 0.0);
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &[a, b, c], &[0, 1, 2], Topology::Triangles, Exec::Serial)
+            .unwrap();
+        let s = fb.read_stencil();
+        for y in 0..h {
+            for x in 0..w {
+                let (xn, yn) = (2.0 * (x as f64 + 0.5) / w as f64 - 1.0, 2.0 * (y as f64 + 0.5) / h as f64 - 1.0);
+                let d = yn - 0.5 * xn;
+                assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y})");
+            }
         }
-    }
+    });
 }
 
 /// A triangle whose snapped window coordinates do not fit i32 (a viewport ten million pixels
@@ -521,60 +352,65 @@ fn huge_coordinates_are_clipped_to_the_analytic_coverage() {
 /// within 0.01 pixel of the edge, where snapping could decide, are not checked).
 #[test]
 fn triangles_past_i32_window_coordinates_cover_analytically() {
-    let (w, h) = (64, 64);
-    let vp = Viewport { x: -9.9e6, y: -9.9e6, width: 1e7, height: 1e7 };
-    let mut st = incr_state(w, h);
-    st.viewport = vp;
-    let clip = |xw: f64, yw: f64| {
-        [((xw - vp.x) / vp.width * 2.0 - 1.0) as f32, ((yw - vp.y) / vp.height * 2.0 - 1.0) as f32, 0.0, 1.0]
-    };
-    // The edge a → b runs along y = x/2 + 10.3 through the target; c is far above it, so in
-    // the target the triangle is the half-plane above the edge.
-    let (a, b, c) = (clip(-9.9e6, -4.95e6 + 10.3), clip(9.0e4, 4.5e4 + 10.3), clip(-9.9e6, 9.0e4));
-    let window = |p: [f32; 4]| {
-        let (xn, yn) = (p[0] as f64, p[1] as f64);
-        ((xn + 1.0) * 0.5 * vp.width + vp.x, (yn + 1.0) * 0.5 * vp.height + vp.y)
-    };
-    let ((ax, ay), (bx, by)) = (window(a), window(b));
-    assert!(ax * 256.0 < i32::MIN as f64, "the far vertex must lie past i32 in sub-pixels");
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    let verts = [(a, 0.0), (b, 0.0), (c, 0.0)];
-    draw(&mut fb, &st, &ClipVs, &NoColor, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
-    let s = fb.read_stencil();
-    let len = ((bx - ax).powi(2) + (by - ay).powi(2)).sqrt();
-    let (mut checked, mut covered) = (0, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-            let d = ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) / len;
-            if d.abs() < 0.01 {
-                continue;
+    each_engine(|| {
+        let (w, h) = (64, 64);
+        let vp = Viewport { x: -9.9e6, y: -9.9e6, width: 1e7, height: 1e7 };
+        let mut st = incr_state(w, h);
+        st.viewport = vp;
+        let clip = |xw: f64, yw: f64| {
+            [((xw - vp.x) / vp.width * 2.0 - 1.0) as f32, ((yw - vp.y) / vp.height * 2.0 - 1.0) as f32, 0.0, 1.0]
+        };
+        // The edge a → b runs along y = x/2 + 10.3 through the target; c is far above it, so in
+        // the target the triangle is the half-plane above the edge.
+        let (a, b, c) = (clip(-9.9e6, -4.95e6 + 10.3), clip(9.0e4, 4.5e4 + 10.3), clip(-9.9e6, 9.0e4));
+        let window = |p: [f32; 4]| {
+            let (xn, yn) = (p[0] as f64, p[1] as f64);
+            ((xn + 1.0) * 0.5 * vp.width + vp.x, (yn + 1.0) * 0.5 * vp.height + vp.y)
+        };
+        let ((ax, ay), (bx, by)) = (window(a), window(b));
+        assert!(ax * 256.0 < i32::MIN as f64, "the far vertex must lie past i32 in sub-pixels");
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        let verts = [(a, 0.0), (b, 0.0), (c, 0.0)];
+        draw(&mut fb, &st, &ClipVs, &NoColor, &verts, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+        let s = fb.read_stencil();
+        let len = ((bx - ax).powi(2) + (by - ay).powi(2)).sqrt();
+        let (mut checked, mut covered) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                let d = ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) / len;
+                if d.abs() < 0.01 {
+                    continue;
+                }
+                checked += 1;
+                covered += (d > 0.0) as usize;
+                assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y}): {d} from the edge");
             }
-            checked += 1;
-            covered += (d > 0.0) as usize;
-            assert_eq!(s[y * w + x] == 1, d > 0.0, "({x}, {y}): {d} from the edge");
         }
-    }
-    assert!(checked > 4000 && covered > 1000 && covered < 3500, "checked {checked}, covered {covered}");
+        assert!(checked > 4000 && covered > 1000 && covered < 3500, "checked {checked}, covered {covered}");
+    });
 }
 
 #[test]
 fn degenerate_and_non_finite_are_dropped() {
-    let (w, h) = (16, 16);
-    let verts = vec![
-        ([0.0f32, 0.0, 0.0, 1.0], 0.0),
-        ([0.5, 0.5, 0.0, 1.0], 0.0),
-        ([1.0, 1.0, 0.0, 1.0], 0.0), // collinear with the first two: zero area
-        ([f32::NAN, 0.0, 0.0, 1.0], 0.0),
-        ([f32::INFINITY, 0.0, 0.0, 1.0], 0.0),
-        ([0.0, 0.0, 0.0, 0.0], 0.0), // w = 0 at the eye
-    ];
-    let idx = [0, 1, 2, 3, 1, 0, 4, 1, 0, 5, 1, 2, 5, 5, 5];
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    let stats =
-        draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &verts, &idx, Topology::Triangles, Exec::Serial).unwrap();
-    assert_eq!(stats.non_finite, 2);
-    assert!(fb.read_stencil().iter().all(|&s| s == 0));
+    each_engine(|| {
+        let (w, h) = (16, 16);
+        let verts = vec![
+            ([0.0f32, 0.0, 0.0, 1.0], 0.0),
+            ([0.5, 0.5, 0.0, 1.0], 0.0),
+            ([1.0, 1.0, 0.0, 1.0], 0.0), // collinear with the first two: zero area
+            ([f32::NAN, 0.0, 0.0, 1.0], 0.0),
+            ([f32::INFINITY, 0.0, 0.0, 1.0], 0.0),
+            ([0.0, 0.0, 0.0, 0.0], 0.0), // w = 0 at the eye
+        ];
+        let idx = [0, 1, 2, 3, 1, 0, 4, 1, 0, 5, 1, 2, 5, 5, 5];
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        let stats =
+            draw(&mut fb, &incr_state(w, h), &ClipVs, &NoColor, &verts, &idx, Topology::Triangles, Exec::Serial)
+                .unwrap();
+        assert_eq!(stats.non_finite, 2);
+        assert!(fb.read_stencil().iter().all(|&s| s == 0));
+    });
 }
 
 /// Polygon mode LINE with polygon offset sets the whole clipped polygon up for its depth slope,
@@ -583,259 +419,250 @@ fn degenerate_and_non_finite_are_dropped() {
 /// without `--release`) turned into a panic. Nothing of the triangle reaches the target.
 #[test]
 fn far_viewport_offset_lines_set_up_without_overflow() {
-    let mut fb = Framebuffer::new(64, 64, Attachments::COLOR_DEPTH).unwrap();
-    let mut st = RasterState::new(64, 64).with_depth(CompareFunc::Less, true);
-    st.viewport = Viewport { x: 1e7, y: 1e7, width: 1e7, height: 1e7 };
-    st.polygon_mode = PolygonMode::Line;
-    st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 1.0 });
-    let v = [([-1.0f32, -1.0, 0.5, 1.0], 0.5f32), ([1.0, -1.0, 0.5, 1.0], 0.5), ([-1.0, 1.0, 0.5, 1.0], 0.5)];
-    let stats = draw(&mut fb, &st, &ClipVs, &AttrFs, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
-    assert_eq!(stats.rasterized, 0);
-    assert!(fb.read_depth().iter().all(|&d| d == 1.0));
+    each_engine(|| {
+        let mut fb = Framebuffer::new(64, 64, Attachments::COLOR_DEPTH).unwrap();
+        let mut st = RasterState::new(64, 64).with_depth(CompareFunc::Less, true);
+        st.viewport = Viewport { x: 1e7, y: 1e7, width: 1e7, height: 1e7 };
+        st.polygon_mode = PolygonMode::Line;
+        st.polygon_offset = Some(PolygonOffset { factor: 1.0, units: 1.0 });
+        let v = [([-1.0f32, -1.0, 0.5, 1.0], 0.5f32), ([1.0, -1.0, 0.5, 1.0], 0.5), ([-1.0, 1.0, 0.5, 1.0], 0.5)];
+        let stats = draw(&mut fb, &st, &ClipVs, &AttrFs, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+        assert_eq!(stats.rasterized, 0);
+        assert!(fb.read_depth().iter().all(|&d| d == 1.0));
+    });
 }
 
 #[test]
 fn bad_indices_are_errors() {
-    let mut fb = Framebuffer::new(4, 4, Attachments::STENCIL).unwrap();
-    let v = [([0.0f32, 0.0, 0.0, 1.0], 0.0)];
-    let st = incr_state(4, 4);
-    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 3], Topology::Triangles, Exec::Serial).unwrap_err();
-    assert_eq!(e, DrawError::IndexOutOfRange { position: 2, index: 3, vertices: 1 });
-    // The first bad index is named: one just past the last vertex, the largest u32.
-    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 0, 0, 1, u32::MAX], Topology::Triangles, Exec::Serial)
-        .unwrap_err();
-    assert_eq!(e, DrawError::IndexOutOfRange { position: 4, index: 1, vertices: 1 });
-    let e =
-        draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[u32::MAX, 0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
-    assert_eq!(e, DrawError::IndexOutOfRange { position: 0, index: u32::MAX, vertices: 1 });
-    let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
-    assert!(matches!(e, DrawError::IndexCount { .. }));
+    each_engine(|| {
+        let mut fb = Framebuffer::new(4, 4, Attachments::STENCIL).unwrap();
+        let v = [([0.0f32, 0.0, 0.0, 1.0], 0.0)];
+        let st = incr_state(4, 4);
+        let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 3], Topology::Triangles, Exec::Serial).unwrap_err();
+        assert_eq!(e, DrawError::IndexOutOfRange { position: 2, index: 3, vertices: 1 });
+        // The first bad index is named: one just past the last vertex, the largest u32.
+        let e =
+            draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0, 0, 0, 1, u32::MAX], Topology::Triangles, Exec::Serial)
+                .unwrap_err();
+        assert_eq!(e, DrawError::IndexOutOfRange { position: 4, index: 1, vertices: 1 });
+        let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[u32::MAX, 0, 0], Topology::Triangles, Exec::Serial)
+            .unwrap_err();
+        assert_eq!(e, DrawError::IndexOutOfRange { position: 0, index: u32::MAX, vertices: 1 });
+        let e = draw(&mut fb, &st, &ClipVs, &NoColor, &v, &[0, 0], Topology::Triangles, Exec::Serial).unwrap_err();
+        assert!(matches!(e, DrawError::IndexCount { .. }));
+    });
 }
 
 #[test]
 fn depth_funcs_through_draws() {
-    use CompareFunc::*;
-    let (w, h) = (8, 8);
-    // A full-screen pair at window depth 0.5 against a buffer cleared to 0.25 / 0.5 / 0.75.
-    let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
-    for (func, want) in [
-        (Never, [false, false, false]),
-        (Less, [false, false, true]),
-        (Equal, [false, true, false]),
-        (LessEqual, [false, true, true]),
-        (Greater, [true, false, false]),
-        (NotEqual, [true, false, true]),
-        (GreaterEqual, [true, true, false]),
-        (Always, [true, true, true]),
-    ] {
-        for (clear, w_) in [0.25f32, 0.5, 0.75].iter().zip(want) {
-            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-            fb.clear_depth(*clear);
-            let st = RasterState::new(w, h).with_depth(func, true);
-            draw(
-                &mut fb,
-                &st,
-                &WinVs { w: 8.0, h: 8.0 },
-                &AttrFs,
-                &v,
-                &[0, 1, 2, 0, 2, 3],
-                Topology::Triangles,
-                Exec::Serial,
-            )
-            .unwrap();
-            assert!(fb.read_rgba8().iter().all(|p| (p[0] == 255) == w_), "{func:?} against {clear}");
-            let d = fb.read_depth()[0];
-            assert_eq!(d, if w_ { 0.5 } else { *clear }, "{func:?} depth write");
+    each_engine(|| {
+        use CompareFunc::*;
+        let (w, h) = (8, 8);
+        // A full-screen pair at window depth 0.5 against a buffer cleared to 0.25 / 0.5 / 0.75.
+        let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+        for (func, want) in [
+            (Never, [false, false, false]),
+            (Less, [false, false, true]),
+            (Equal, [false, true, false]),
+            (LessEqual, [false, true, true]),
+            (Greater, [true, false, false]),
+            (NotEqual, [true, false, true]),
+            (GreaterEqual, [true, true, false]),
+            (Always, [true, true, true]),
+        ] {
+            for (clear, w_) in [0.25f32, 0.5, 0.75].iter().zip(want) {
+                let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+                fb.clear_depth(*clear);
+                let st = RasterState::new(w, h).with_depth(func, true);
+                draw(
+                    &mut fb,
+                    &st,
+                    &WinVs { w: 8.0, h: 8.0 },
+                    &AttrFs,
+                    &v,
+                    &[0, 1, 2, 0, 2, 3],
+                    Topology::Triangles,
+                    Exec::Serial,
+                )
+                .unwrap();
+                assert!(fb.read_rgba8().iter().all(|p| (p[0] == 255) == w_), "{func:?} against {clear}");
+                let d = fb.read_depth()[0];
+                assert_eq!(d, if w_ { 0.5 } else { *clear }, "{func:?} depth write");
+            }
         }
-    }
+    });
 }
 
 #[test]
 fn culling_and_facing() {
-    let (w, h) = (8, 8);
-    let ccw = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
-    let count = |cull: CullFace, ff: FrontFace, idx: &[u32]| {
-        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-        let mut st = incr_state(w, h);
-        st.cull = cull;
-        st.front_face = ff;
-        draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &ccw, idx, Topology::Triangles, Exec::Serial).unwrap();
-        fb.read_stencil().iter().filter(|&&s| s > 0).count()
-    };
-    assert!(count(CullFace::None, FrontFace::Ccw, &[0, 1, 2]) > 0);
-    assert_eq!(count(CullFace::Back, FrontFace::Ccw, &[0, 2, 1]), 0);
-    assert!(count(CullFace::Back, FrontFace::Ccw, &[0, 1, 2]) > 0);
-    assert_eq!(count(CullFace::Front, FrontFace::Ccw, &[0, 1, 2]), 0);
-    assert!(count(CullFace::Front, FrontFace::Cw, &[0, 1, 2]) > 0);
-    assert_eq!(count(CullFace::FrontAndBack, FrontFace::Ccw, &[0, 1, 2]), 0);
+    each_engine(|| {
+        let (w, h) = (8, 8);
+        let ccw = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+        let count = |cull: CullFace, ff: FrontFace, idx: &[u32]| {
+            let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+            let mut st = incr_state(w, h);
+            st.cull = cull;
+            st.front_face = ff;
+            draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &ccw, idx, Topology::Triangles, Exec::Serial)
+                .unwrap();
+            fb.read_stencil().iter().filter(|&&s| s > 0).count()
+        };
+        assert!(count(CullFace::None, FrontFace::Ccw, &[0, 1, 2]) > 0);
+        assert_eq!(count(CullFace::Back, FrontFace::Ccw, &[0, 2, 1]), 0);
+        assert!(count(CullFace::Back, FrontFace::Ccw, &[0, 1, 2]) > 0);
+        assert_eq!(count(CullFace::Front, FrontFace::Ccw, &[0, 1, 2]), 0);
+        assert!(count(CullFace::Front, FrontFace::Cw, &[0, 1, 2]) > 0);
+        assert_eq!(count(CullFace::FrontAndBack, FrontFace::Ccw, &[0, 1, 2]), 0);
+    });
 }
 
 #[test]
 fn polygon_offset_moves_depth_by_gl_formula() {
-    let (w, h) = (8, 8);
-    // A slope of 0.01 per pixel in x: depth 0.5 + 0.01·(x − 0).
-    let v = [[0.0, 0.0, 0.5, 0.0], [8.0, 0.0, 0.58, 0.0], [0.0, 8.0, 0.5, 0.0]];
-    let depth = |off: Option<PolygonOffset>| {
-        let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
-        let mut st = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
-        st.polygon_offset = off;
-        draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
-            .unwrap();
-        fb.read_depth()[0]
-    };
-    let base = depth(None);
-    let off = depth(Some(PolygonOffset { factor: 2.0, units: 4.0 }));
-    // m = 0.01 (f32 vertex rounding aside), r = 2^-24 for z in [0.5, 1).
-    let want = 2.0 * 0.01 + 4.0 * 2f64.powi(-24);
-    assert!(((off - base) as f64 - want).abs() < 2e-6, "{} vs {want}", off - base);
+    each_engine(|| {
+        let (w, h) = (8, 8);
+        // A slope of 0.01 per pixel in x: depth 0.5 + 0.01·(x − 0).
+        let v = [[0.0, 0.0, 0.5, 0.0], [8.0, 0.0, 0.58, 0.0], [0.0, 8.0, 0.5, 0.0]];
+        let depth = |off: Option<PolygonOffset>| {
+            let mut fb = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
+            let mut st = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
+            st.polygon_offset = off;
+            draw(&mut fb, &st, &WinVs { w: 8.0, h: 8.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
+                .unwrap();
+            fb.read_depth()[0]
+        };
+        let base = depth(None);
+        let off = depth(Some(PolygonOffset { factor: 2.0, units: 4.0 }));
+        // m = 0.01 (f32 vertex rounding aside), r = 2^-24 for z in [0.5, 1).
+        let want = 2.0 * 0.01 + 4.0 * 2f64.powi(-24);
+        assert!(((off - base) as f64 - want).abs() < 2e-6, "{} vs {want}", off - base);
+    });
 }
 
 #[test]
 fn scissor_and_color_mask() {
-    // Scissor boxes starting at odd and even columns and rows: the two triangles are small
-    // enough to be drawn from their coverage masks, whose quads start at even coordinates,
-    // so a box's first column or row may cut a quad.
-    let (w, h) = (8, 8);
-    let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
-    for (x0, y0, sw, sh) in [(2, 1, 3, 2), (3, 2, 4, 3), (1, 3, 6, 5), (5, 0, 1, 8)] {
-        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-        fb.clear_color([0.0, 0.0, 0.5, 0.25]);
-        let mut st = RasterState::new(w, h);
-        st.scissor = Some(Rect { x: x0, y: y0, width: sw, height: sh });
-        st.color_mask = [true, true, false, false];
-        let (vs, idx) = (WinVs { w: 8.0, h: 8.0 }, [0, 1, 2, 0, 2, 3]);
-        draw(&mut fb, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
-        let c = fb.read_color();
-        for y in 0..h {
-            for x in 0..w {
-                let inside = (x0..x0 + sw).contains(&(x as i64)) && (y0..y0 + sh).contains(&(y as i64));
-                let want = if inside { [1.0, 0.0, 0.5, 0.25] } else { [0.0, 0.0, 0.5, 0.25] };
-                assert_eq!(c[y * w + x], want, "({x}, {y}) with the box at ({x0}, {y0})");
+    each_engine(|| {
+        // Scissor boxes starting at odd and even columns and rows: the two triangles are small
+        // enough to be drawn from their coverage masks, whose quads start at even coordinates,
+        // so a box's first column or row may cut a quad.
+        let (w, h) = (8, 8);
+        let v = [[0.0, 0.0, 0.5, 1.0], [8.0, 0.0, 0.5, 1.0], [8.0, 8.0, 0.5, 1.0], [0.0, 8.0, 0.5, 1.0]];
+        for (x0, y0, sw, sh) in [(2, 1, 3, 2), (3, 2, 4, 3), (1, 3, 6, 5), (5, 0, 1, 8)] {
+            let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+            fb.clear_color([0.0, 0.0, 0.5, 0.25]);
+            let mut st = RasterState::new(w, h);
+            st.scissor = Some(Rect { x: x0, y: y0, width: sw, height: sh });
+            st.color_mask = [true, true, false, false];
+            let (vs, idx) = (WinVs { w: 8.0, h: 8.0 }, [0, 1, 2, 0, 2, 3]);
+            draw(&mut fb, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Serial).unwrap();
+            let c = fb.read_color();
+            for y in 0..h {
+                for x in 0..w {
+                    let inside = (x0..x0 + sw).contains(&(x as i64)) && (y0..y0 + sh).contains(&(y as i64));
+                    let want = if inside { [1.0, 0.0, 0.5, 0.25] } else { [0.0, 0.0, 0.5, 0.25] };
+                    assert_eq!(c[y * w + x], want, "({x}, {y}) with the box at ({x0}, {y0})");
+                }
             }
         }
-    }
+    });
 }
 
 #[test]
 fn lines_one_pixel_per_column() {
-    let (w, h) = (16, 16);
-    let v = [[0.5, 0.5, 0.5, 1.0], [12.5, 4.5, 0.5, 1.0], [3.2, 1.0, 0.5, 1.0], [3.7, 14.0, 0.5, 1.0]];
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    draw(
-        &mut fb,
-        &incr_state(w, h),
-        &WinVs { w: 16.0, h: 16.0 },
-        &NoColor,
-        &v,
-        &[0, 1, 2, 3],
-        Topology::Lines,
-        Exec::Serial,
-    )
-    .unwrap();
-    let s = fb.read_stencil();
-    let mut want = vec![0u8; w * h];
-    // x-major segment: columns with centre x in [0.5, 12.5), i.e. 0..=11 (the end column is
-    // left out), one pixel each, on the row containing y(x + 0.5) = 0.5 + x/3.
-    for x in 0..12usize {
-        want[(0.5 + x as f64 / 3.0).floor() as usize * w + x] += 1;
-    }
-    // y-major segment: rows with centre y in [1, 14), i.e. 1..=13, all in column 3.
-    for y in 1..14 {
-        want[y * w + 3] += 1;
-    }
-    assert_eq!(s, want);
+    each_engine(|| {
+        let (w, h) = (16, 16);
+        let v = [[0.5, 0.5, 0.5, 1.0], [12.5, 4.5, 0.5, 1.0], [3.2, 1.0, 0.5, 1.0], [3.7, 14.0, 0.5, 1.0]];
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        draw(
+            &mut fb,
+            &incr_state(w, h),
+            &WinVs { w: 16.0, h: 16.0 },
+            &NoColor,
+            &v,
+            &[0, 1, 2, 3],
+            Topology::Lines,
+            Exec::Serial,
+        )
+        .unwrap();
+        let s = fb.read_stencil();
+        let mut want = vec![0u8; w * h];
+        // x-major segment: columns with centre x in [0.5, 12.5), i.e. 0..=11 (the end column is
+        // left out), one pixel each, on the row containing y(x + 0.5) = 0.5 + x/3.
+        for x in 0..12usize {
+            want[(0.5 + x as f64 / 3.0).floor() as usize * w + x] += 1;
+        }
+        // y-major segment: rows with centre y in [1, 14), i.e. 1..=13, all in column 3.
+        for y in 1..14 {
+            want[y * w + 3] += 1;
+        }
+        assert_eq!(s, want);
+    });
 }
 
 #[test]
 fn polygon_mode_line_draws_edges() {
-    let (w, h) = (16, 16);
-    let v = [[1.5, 1.5, 0.5, 1.0], [13.5, 1.5, 0.5, 1.0], [1.5, 13.5, 0.5, 1.0]];
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    let mut st = incr_state(w, h);
-    st.polygon_mode = PolygonMode::Line;
-    draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
-        .unwrap();
-    let s = fb.read_stencil();
-    assert!(s[w + 5] > 0, "bottom edge");
-    assert!(s[5 * w + 1] > 0, "left edge");
-    assert_eq!(s[4 * w + 4], 0, "interior stays empty");
-    // Back-face culling applies in LINE mode too.
-    let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
-    st.cull = CullFace::Back;
-    draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 2, 1], Topology::Triangles, Exec::Serial)
-        .unwrap();
-    assert!(fb.read_stencil().iter().all(|&s| s == 0));
+    each_engine(|| {
+        let (w, h) = (16, 16);
+        let v = [[1.5, 1.5, 0.5, 1.0], [13.5, 1.5, 0.5, 1.0], [1.5, 13.5, 0.5, 1.0]];
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        let mut st = incr_state(w, h);
+        st.polygon_mode = PolygonMode::Line;
+        draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial)
+            .unwrap();
+        let s = fb.read_stencil();
+        assert!(s[w + 5] > 0, "bottom edge");
+        assert!(s[5 * w + 1] > 0, "left edge");
+        assert_eq!(s[4 * w + 4], 0, "interior stays empty");
+        // Back-face culling applies in LINE mode too.
+        let mut fb = Framebuffer::new(w, h, Attachments::STENCIL).unwrap();
+        st.cull = CullFace::Back;
+        draw(&mut fb, &st, &WinVs { w: 16.0, h: 16.0 }, &NoColor, &v, &[0, 2, 1], Topology::Triangles, Exec::Serial)
+            .unwrap();
+        assert!(fb.read_stencil().iter().all(|&s| s == 0));
+    });
 }
 
 /// dFdx/dFdy of a varying u = x/8 (window) is 1/8 per pixel in x and 0 in y, helpers included.
 #[test]
 fn derivatives_from_quads() {
-    struct DerivFs;
-    impl FragmentShader<1> for DerivFs {
-        fn shade(&self, f: &Fragment<1>) -> Option<[f32; 4]> {
-            Some([f.dfdx(0), f.dfdy(0), f.dfdx_of(|v| v[0] * v[0]), 1.0])
-        }
-    }
-    let (w, h) = (16, 16);
-    // One thin triangle: most of its quads have helper lanes.
-    let v = [[0.0, 0.0, 0.5, 0.0], [16.0, 0.0, 0.5, 2.0], [0.0, 3.0, 0.5, 0.0]];
-    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-    draw(
-        &mut fb,
-        &RasterState::new(w, h),
-        &WinVs { w: 16.0, h: 16.0 },
-        &DerivFs,
-        &v,
-        &[0, 1, 2],
-        Topology::Triangles,
-        Exec::Serial,
-    )
-    .unwrap();
-    let c = fb.read_color();
-    let mut n = 0;
-    for y in 0..h {
-        for x in 0..w {
-            let p = c[y * w + x];
-            if p[3] == 1.0 {
-                n += 1;
-                assert!((p[0] - 0.125).abs() < 1e-6, "dFdx at ({x}, {y}) = {}", p[0]);
-                assert!(p[1].abs() < 1e-6, "dFdy at ({x}, {y}) = {}", p[1]);
-                // d(u²)/dx over the quad's row: (u+1/8)² − u² with u at the row's left lane.
-                let u0 = ((x & !1) as f32 + 0.5) / 8.0;
-                assert!((p[2] - ((u0 + 0.125).powi(2) - u0 * u0)).abs() < 1e-5);
+    each_engine(|| {
+        struct DerivFs;
+        impl FragmentShader<1> for DerivFs {
+            fn shade(&self, f: &Fragment<1>) -> Option<[f32; 4]> {
+                Some([f.dfdx(0), f.dfdy(0), f.dfdx_of(|v| v[0] * v[0]), 1.0])
             }
         }
-    }
-    assert!(n > 10);
-}
-
-#[test]
-fn depth_only_fast_path_matches_shaded_path() {
-    let (w, h) = (150, 90);
-    let mut rng = TestRng(99);
-    // 300 large triangles, then 3000 of at most 7 pixels (the depth-only path's eight-column
-    // blocks), many across tile borders (x = 64, 128; y = 64).
-    let mut v: Vec<[f32; 4]> =
-        (0..900).map(|_| [rng.f() * 150.0, rng.f() * 90.0, rng.f() * 1.2 - 0.1, rng.f()]).collect();
-    for _ in 0..3000 {
-        let (cx, cy) = (rng.f() * 150.0, rng.f() * 90.0);
-        for _ in 0..3 {
-            v.push([cx + rng.f() * 7.0, cy + rng.f() * 7.0, rng.f() * 1.2 - 0.1, rng.f()]);
+        let (w, h) = (16, 16);
+        // One thin triangle: most of its quads have helper lanes.
+        let v = [[0.0, 0.0, 0.5, 0.0], [16.0, 0.0, 0.5, 2.0], [0.0, 3.0, 0.5, 0.0]];
+        let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
+        draw(
+            &mut fb,
+            &RasterState::new(w, h),
+            &WinVs { w: 16.0, h: 16.0 },
+            &DerivFs,
+            &v,
+            &[0, 1, 2],
+            Topology::Triangles,
+            Exec::Serial,
+        )
+        .unwrap();
+        let c = fb.read_color();
+        let mut n = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let p = c[y * w + x];
+                if p[3] == 1.0 {
+                    n += 1;
+                    assert!((p[0] - 0.125).abs() < 1e-6, "dFdx at ({x}, {y}) = {}", p[0]);
+                    assert!(p[1].abs() < 1e-6, "dFdy at ({x}, {y}) = {}", p[1]);
+                    // d(u²)/dx over the quad's row: (u+1/8)² − u² with u at the row's left lane.
+                    let u0 = ((x & !1) as f32 + 0.5) / 8.0;
+                    assert!((p[2] - ((u0 + 0.125).powi(2) - u0 * u0)).abs() < 1e-5);
+                }
+            }
         }
-    }
-    let idx: Vec<u32> = (0..v.len() as u32).collect();
-    for func in [CompareFunc::Less, CompareFunc::GreaterEqual, CompareFunc::NotEqual] {
-        let st = RasterState::new(w, h).with_depth(func, true);
-        let mut a = Framebuffer::new(w, h, Attachments::DEPTH).unwrap();
-        let mut b = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-        a.clear_depth(0.5);
-        b.clear_depth(0.5);
-        let vs = WinVs { w: 150.0, h: 90.0 };
-        draw(&mut a, &st, &vs, &NoColor, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
-        draw(&mut b, &st, &vs, &AttrFs, &v, &idx, Topology::Triangles, Exec::Parallel).unwrap();
-        let (da, db) = (a.read_depth(), b.read_depth());
-        assert!(da.iter().zip(&db).all(|(x, y)| x.to_bits() == y.to_bits()), "{func:?}");
-    }
+        assert!(n > 10);
+    });
 }
 
 #[test]
@@ -1036,87 +863,6 @@ fn undeclared_varyings_are_left_out_and_read_as_zero() {
                 for c in (0..4).filter(|&c| c != k) {
                     assert_eq!(a[c], b[c], "{name}, reads {reads:04b}: pixel {p}, channel {c}");
                 }
-            }
-        }
-    }
-}
-
-/// `Fs4` reading all four varyings, as a cheap shader (`CHEAP_QUADS`) or not.
-struct Cheap<const CHEAP: bool>;
-impl<const CHEAP: bool> FragmentShader<4> for Cheap<CHEAP> {
-    const CHEAP_QUADS: bool = CHEAP;
-    fn shade(&self, f: &Fragment<4>) -> Option<[f32; 4]> {
-        Fs4 { reads: 0xf, declares: 0xf }.shade(f)
-    }
-    fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
-        Fs4 { reads: 0xf, declares: 0xf }.shade_quad(q, alive)
-    }
-}
-
-/// `FragmentShader::CHEAP_QUADS`: a cheap shader, which the quad loop also runs for quads
-/// whose every lane failed the depth test, draws the bytes the same shader draws without the
-/// flag — colour and depth, for every depth function that lets some quads fail and others
-/// pass, with depth writes on and off, w = 1 (the loop's affine copy) and w ≠ 1, on one
-/// thread and two: a quad that fails whole writes nothing. (Thousands of small triangles,
-/// most of them behind others, over two draws: the second meets the first's depths.)
-#[test]
-fn cheap_quads_that_fail_whole_write_nothing() {
-    let (w, h) = (96, 64);
-    let mut rng = TestRng(2412);
-    let mut soup: Vec<[f32; 8]> = vec![];
-    for k in 0..4000 {
-        let (x, y, z) = (rng.f() * 2.0 - 1.0, rng.f() * 2.0 - 1.0, rng.f() * 1.6 - 0.8);
-        let s = 0.08 + 0.1 * rng.f();
-        let ww = if k % 2 == 0 { 1.0 } else { 1.0 + rng.f() };
-        let mut corner = |dx: f32, dy: f32, w: f32| {
-            // Half of the triangles at one of four depths, so that EQUAL and NOTEQUAL meet
-            // equal depths too.
-            let z = if k % 4 == 1 { (k % 16) as f32 / 32.0 } else { z };
-            [(x + dx) * w, (y + dy) * w, z * w, w, rng.f(), rng.f(), rng.f(), rng.f()]
-        };
-        let c = [corner(0.0, 0.0, ww), corner(s, 0.0, ww), corner(0.0, s, ww)];
-        soup.extend(c);
-    }
-    let idx: Vec<u32> = (0..soup.len() as u32).collect();
-    let (first, second) = idx.split_at(6000);
-    for func in [
-        CompareFunc::Less,
-        CompareFunc::LessEqual,
-        CompareFunc::Greater,
-        CompareFunc::GreaterEqual,
-        CompareFunc::Equal,
-        CompareFunc::NotEqual,
-    ] {
-        for write in [true, false] {
-            for exec in [Exec::Serial, Exec::Parallel] {
-                let render = |cheap: bool| {
-                    let mut fb = Framebuffer::new(w, h, Attachments::COLOR_DEPTH).unwrap();
-                    fb.clear_color([0.1, 0.2, 0.3, 1.0]);
-                    fb.clear_depth(if matches!(func, CompareFunc::Greater | CompareFunc::GreaterEqual) {
-                        0.0
-                    } else {
-                        1.0
-                    });
-                    // The first draw writes depth, so that the second meets a varied buffer.
-                    let lay = RasterState::new(w, h).with_depth(CompareFunc::Always, true);
-                    let st = RasterState::new(w, h).with_depth(func, write);
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-                    pool.install(|| {
-                        let mut go = |st: &RasterState, idx: &[u32]| {
-                            if cheap {
-                                draw(&mut fb, st, &Vs4, &Cheap::<true>, &soup, idx, Topology::Triangles, exec)
-                            } else {
-                                draw(&mut fb, st, &Vs4, &Cheap::<false>, &soup, idx, Topology::Triangles, exec)
-                            }
-                            .unwrap()
-                        };
-                        go(&lay, first);
-                        go(&st, second)
-                    });
-                    color_depth_bits(&fb)
-                };
-                let (cheap, costly) = (render(true), render(false));
-                assert!(cheap == costly, "{func:?}, depth write {write}, {exec:?}: cheap quads drew other bytes");
             }
         }
     }

@@ -22,8 +22,6 @@ impl VertexShader<4> for PassVs {
 /// no others, interpolated for the quad).
 pub struct FlatFs;
 impl FragmentShader<4> for FlatFs {
-    /// Two varyings and two constants: cheaper than a mispredicted branch.
-    const CHEAP_QUADS: bool = true;
     /// Varyings 0 and 1 (of the vertex shader's four).
     fn varyings_read(&self) -> u64 {
         0b11

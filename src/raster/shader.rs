@@ -217,16 +217,6 @@ pub trait FragmentShader<const V: usize>: Sync {
     /// early depth and stencil tests; the results are identical either way (docs/raster.md).
     const DISCARDS: bool = false;
 
-    /// Whether a quad of this shader costs less than a mispredicted branch (a few varyings
-    /// and arithmetic, a few dozen instructions; no texture fetch). Then the rasterizer's quad
-    /// loop runs it also for a quad whose every lane failed the early depth test, and writes
-    /// nothing for it, rather than branching on each quad's test, which is taken or not as
-    /// the depths fall and is mispredicted at about one quad in five of a typical overlapping
-    /// draw. Only speed differs: the same pixels, depths and stencil either way (docs/raster.md
-    /// §Speed). For a costlier shader, leave it false: shading the quads that fail whole
-    /// would cost more than the branch.
-    const CHEAP_QUADS: bool = false;
-
     /// The varyings this shader may read, bit k for varying k (the default: all) — a GL
     /// program's active varyings, which its linker finds and we are told. The rasterizer may
     /// leave the others out (the lane setup of a triangle soup computes no plane for them, and
@@ -243,9 +233,8 @@ pub trait FragmentShader<const V: usize>: Sync {
     fn shade(&self, frag: &Fragment<V>) -> Option<[f32; 4]>;
 
     /// The lanes of a quad at once: for every lane with `alive[l]`, exactly what `shade`
-    /// returns for `quad.fragment(l, &quad.by_lane())` (the other lanes' results are ignored;
-    /// with `CHEAP_QUADS`, no lane may be alive). The default
-    /// calls `shade` lane by lane; a shader may override it to compute in lane arrays, the
+    /// returns for `quad.fragment(l, &quad.by_lane())` (the other lanes' results are ignored).
+    /// The default calls `shade` lane by lane; a shader may override it to compute in lane arrays, the
     /// SIMD shape GPUs shade in — the same operations in the same order per lane, so the same
     /// bits (tests compare the two).
     #[inline]

@@ -96,3 +96,26 @@ pub fn color_depth_bits(fb: &Framebuffer) -> (Vec<[u32; 4]>, Vec<u32>) {
     let color = fb.read_color().iter().map(|c| c.map(f32::to_bits)).collect();
     (color, fb.read_depth().iter().map(|d| d.to_bits()).collect())
 }
+
+/// The engines that the rule tests run under, specification first.
+pub const ENGINES: [Engine; 2] = [Engine::Spec, Engine::Fast];
+
+/// Runs `f` once with each engine drawing this thread's draws (`Engine::with`): the rules a
+/// test checks are the specification engine's, and hold for the fast engine too (which
+/// `tests/raster_equivalence.rs` also holds to the same bytes). A failure names its engine.
+pub fn each_engine(f: impl Fn()) {
+    for e in ENGINES {
+        eprintln!("drawing with the {} engine", e.name());
+        e.with(&f);
+    }
+}
+
+/// `each_engine` for a proptest body.
+pub fn each_engine_prop(
+    f: impl Fn() -> Result<(), proptest::test_runner::TestCaseError>,
+) -> Result<(), proptest::test_runner::TestCaseError> {
+    for e in ENGINES {
+        e.with(&f).map_err(|err| proptest::test_runner::TestCaseError::fail(format!("{} engine: {err}", e.name())))?;
+    }
+    Ok(())
+}

@@ -837,12 +837,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
         let q = &mut depth[base..base + TILE + 2];
         let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;
-        // A quad that fails whole writes nothing past this point (its depths are written
-        // back as they were, its colours blended under empty masks), so a cheap shader runs
-        // it rather than branch: in (a) the branch was mispredicted at ~0.86 quads a
-        // triangle, and without it a draw takes 0.89–0.91 of the time on one thread,
-        // 0.91–0.93 on two (`FragmentShader::CHEAP_QUADS`; `raster_profile a-cheap`).
-        if alive == 0 && !FS::CHEAP_QUADS {
+        if alive == 0 {
             continue;
         }
         if write {
