@@ -2,6 +2,7 @@
 //! tiny-skia; the letters are the public-domain 8×8 bitmap font of the `font8x8` crate, drawn as
 //! filled squares, so the sheets are the same bytes everywhere.
 
+use crate::io::FramebufferImages;
 use std::path::Path;
 
 use tiny_skia::{Color, IntSize, Paint, Pixmap, PixmapPaint, Rect, Transform};

@@ -4,6 +4,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::raster::Framebuffer;
+
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
@@ -33,4 +35,76 @@ pub fn write_png_atomic(img: &image::RgbaImage, path: &Path) -> Result<(), Strin
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
         .map_err(|e| format!("{}: cannot encode PNG: {e}", path.display()))?;
     write_atomic(path, &bytes)
+}
+
+/// Image files of a framebuffer's colour buffer: the application's side of
+/// `raster::Framebuffer`, which itself knows nothing of files or formats.
+pub trait FramebufferImages {
+    /// The colour buffer as an 8-bit image (GL's unorm rule, `Framebuffer::read_rgba8`), top
+    /// row first, as PNG stores it (read-back is bottom row first, as glReadPixels).
+    fn to_image(&self) -> image::RgbaImage;
+    /// Writes the colour buffer as PNG, atomically (temp file + rename).
+    fn save_png(&self, path: &Path) -> Result<(), String>;
+    /// Writes the colour buffer as a linear float OpenEXR image (top row first), atomically.
+    fn save_exr(&self, path: &Path) -> Result<(), String>;
+}
+
+impl FramebufferImages for Framebuffer {
+    fn to_image(&self) -> image::RgbaImage {
+        let (w, h) = (self.width, self.height);
+        let px = self.read_rgba8();
+        image::RgbaImage::from_fn(w as u32, h as u32, |x, y| image::Rgba(px[(h - 1 - y as usize) * w + x as usize]))
+    }
+
+    fn save_png(&self, path: &Path) -> Result<(), String> {
+        write_png_atomic(&self.to_image(), path)
+    }
+
+    fn save_exr(&self, path: &Path) -> Result<(), String> {
+        let (w, h) = (self.width, self.height);
+        let px = self.read_color();
+        let img = image::Rgba32FImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Rgba(px[(h - 1 - y as usize) * w + x as usize])
+        });
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgba32F(img)
+            .write_to(&mut bytes, image::ImageFormat::OpenExr)
+            .map_err(|e| format!("{}: cannot encode EXR: {e}", path.display()))?;
+        write_atomic(path, bytes.get_ref())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::*;
+
+    /// Read-back is bottom row first (glReadPixels), the image top row first (PNG).
+    #[test]
+    fn readback_is_bottom_up_and_png_top_down() {
+        let mut fb = Framebuffer::new(70, 3, Attachments { color: true, depth: false, stencil: false }).unwrap();
+        fb.clear_color([0.0; 4]);
+        let st = RasterState::new(70, 3);
+        // One triangle covering the centre of pixel (69, 0) only.
+        let v = [[0.975f32, -1.0, 0.0, 1.0], [1.3, -1.0, 0.0, 1.0], [0.975, -0.4, 0.0, 1.0]];
+        draw(&mut fb, &st, &Pass, &Red, &v, &[0, 1, 2], Topology::Triangles, Exec::Serial).unwrap();
+        assert_eq!(fb.read_rgba8()[69], [255, 0, 0, 255]);
+        let img = fb.to_image();
+        assert_eq!(img.get_pixel(69, 2).0, [255, 0, 0, 255]);
+        assert_eq!(img.get_pixel(69, 0).0, [0, 0, 0, 0]);
+    }
+
+    struct Pass;
+    impl VertexShader<0> for Pass {
+        type Vertex = [f32; 4];
+        fn shade(&self, v: &[f32; 4]) -> VsOut<0> {
+            VsOut { position: *v, varyings: [] }
+        }
+    }
+    struct Red;
+    impl FragmentShader<0> for Red {
+        fn shade(&self, _: &Fragment<0>) -> Option<[f32; 4]> {
+            Some([1.0, 0.0, 0.0, 1.0])
+        }
+    }
 }

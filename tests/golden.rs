@@ -5,6 +5,7 @@
 //! and review the new PNGs before committing them.
 
 use glam::{DMat4, DVec3};
+use prtref::io::FramebufferImages;
 use prtref::raster::texture::{Filter, Sampler, Texture};
 use prtref::raster::*;
 

@@ -1,4 +1,4 @@
-//! The precompute against analytic answers (PAPER.md eq 13-2): an open plane, a closed box, the
+//! The precompute against analytic answers (docs/paper.md eq 13-2): an open plane, a closed box, the
 //! corner of three walls, the bottom of a well; hemi-cube against ray casting as R grows;
 //! culled against brute-force hemi-cubes; thread-count independence.
 

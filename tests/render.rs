@@ -1,6 +1,7 @@
 //! The hybrid renderer: the frame plan leaves out what a scene does not need, frames are the
 //! same bytes for 1 and 2 threads, a golden image, and the `render` command.
 
+use prtref::io::FramebufferImages;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,4 +1,4 @@
-//! Properties of the SH core (PAPER.md eqs 3–14): orthonormality, the sampler's weights and
+//! Properties of the SH core (docs/paper.md eqs 3–14): orthonormality, the sampler's weights and
 //! strata, known values, parity, exact reconstruction, closed form vs Monte Carlo, and
 //! rotation. The extreme cases (l = 1000, poles, denormal directions, N = 1 and 10⁷) are in
 //! tests/stability.rs. Every assertion here can fail.

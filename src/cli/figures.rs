@@ -1,5 +1,6 @@
 //! `prtref figures` and `prtref demo`.
 
+use prtref::io::FramebufferImages;
 use std::path::PathBuf;
 use std::time::Instant;
 

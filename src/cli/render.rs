@@ -1,6 +1,7 @@
 //! `prtref render SCENE`: frame 0 as PNG (and the linear float image), or with --frames the
 //! light moving every frame and the per-pass times as median/min/max ms with fps.
 
+use prtref::io::FramebufferImages;
 use std::path::PathBuf;
 
 use clap::Args;

@@ -26,7 +26,7 @@ pub struct Bvh {
     pub tris: Vec<[DVec3; 3]>,
 }
 
-/// Leaf size: 8 measured fastest for the hemi-cube walk on the car (4: +3 %, 16: same).
+/// Leaf size: of 4, 8 and 16, 8 was the fastest for the hemi-cube walk on the car.
 const LEAF: usize = 8;
 
 impl Bvh {

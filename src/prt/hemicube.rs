@@ -1,4 +1,4 @@
-//! Per-vertex visibility by hemi-cube (PAPER.md §2.1.7 and §3.2), rendered by the project's own
+//! Per-vertex visibility by hemi-cube (docs/paper.md §2.1.7 and §3.2), rendered by the project's own
 //! rasterizer: the same triangle setup, clipping, fill rule and stencil operations as the frames.
 //!
 //! For a vertex x with normal n the eye is x + ε·n. A front face R×R looks along n; four half

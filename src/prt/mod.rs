@@ -1,4 +1,4 @@
-//! The precompute (PAPER.md §2.1.6–2.1.7, §3.2): per-vertex shadowed transfer from hemi-cube
+//! The precompute (docs/paper.md §2.1.6–2.1.7, §3.2): per-vertex shadowed transfer from hemi-cube
 //! visibility rendered on the reference rasterizer (hemicube.rs), an exact ray-cast oracle
 //! (raycast.rs over bvh.rs), the projection of eq 13-2 (transfer.rs), and the integrity-checked
 //! coefficient file (coeffs.rs) with .npy exports (npy.rs).

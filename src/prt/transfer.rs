@@ -1,5 +1,5 @@
 //! Per-vertex transfer: q_i(x) = (4π/N) Σ_{s: n·s>0} max(n·s, 0) V(x, s) y_i(s)
-//! (PAPER.md eq 13-2; stored without albedo and without 1/π, as the paper does), with V from
+//! (docs/paper.md eq 13-2; stored without albedo and without 1/π, as the paper does), with V from
 //! the hemi-cube, from ray casting, or V ≡ 1 (unshadowed).
 //!
 //! Parallel over vertices (rayon, one hemi-cube and one visibility buffer per thread); each

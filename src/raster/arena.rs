@@ -3,10 +3,9 @@
 //! `madvise(MADV_HUGEPAGE)` before the array is first touched).
 //!
 //! Why: a tile reads its records in submission order, and each one is somewhere in the
-//! draw's megabytes of records (the benchmark's (a): 100K records of 192 bytes, 4,700 pages
-//! of 4 KiB), so with small pages nearly every record read missed the TLB and waited on a
-//! page walk — a sampled profile put ~30 % of the tiles' time at the record prefetch. In 2 MiB
-//! pages the whole array is a dozen TLB entries. Nothing here changes a value: only where the
+//! draw's megabytes of records (thousands of 4 KiB pages for a draw of 100K small
+//! triangles), so with small pages nearly every record read misses the TLB and waits on a
+//! page walk. In 2 MiB pages the whole array is a dozen TLB entries. Nothing here changes a value: only where the
 //! bytes are, and how fast they are found.
 //!
 //! Elsewhere (another OS, or a kernel with transparent huge pages off) the array is plain

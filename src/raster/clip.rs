@@ -6,7 +6,7 @@
 //! sharing an edge that crosses a plane then compute the same new vertex bit for bit, so the
 //! clipped edge stays shared and the pair stays watertight.
 
-use crate::sh::dd::Dd;
+use crate::math::dd::DoubleDouble;
 
 /// A vertex in clip space with its varyings, in f64.
 #[derive(Clone, Copy, Debug)]
@@ -71,9 +71,9 @@ pub struct Poly<const V: usize> {
 
 /// The plane distance in double-double: the exact sum or difference of two f64.
 #[inline]
-fn plane_dist_dd(p: &[f64; 4], plane: usize) -> Dd {
+fn plane_dist_dd(p: &[f64; 4], plane: usize) -> DoubleDouble {
     let c = p[plane / 2];
-    if plane % 2 == 0 { Dd::sum(p[3], c) } else { Dd::sum(p[3], -c) }
+    if plane % 2 == 0 { DoubleDouble::sum(p[3], c) } else { DoubleDouble::sum(p[3], -c) }
 }
 
 /// The intersection of segment inside→outside with `plane`. The parameter and the position
@@ -87,8 +87,8 @@ fn lerp_from_inside<const V: usize>(inside: &ClipVert<V>, outside: &ClipVert<V>,
     let t = di / (di - dout);
     let mut r = *inside;
     for k in 0..4 {
-        let d = Dd::sum(outside.pos[k], -inside.pos[k]);
-        r.pos[k] = (Dd::from(inside.pos[k]) + t * d).to_f64();
+        let d = DoubleDouble::sum(outside.pos[k], -inside.pos[k]);
+        r.pos[k] = (DoubleDouble::from(inside.pos[k]) + t * d).to_f64();
     }
     let c = plane / 2;
     r.pos[c] = if plane % 2 == 0 { -r.pos[3] } else { r.pos[3] };

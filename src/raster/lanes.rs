@@ -228,8 +228,8 @@ impl F4 {
     /// The same lanes, their origin hidden from the optimiser. Lanes loaded from memory,
     /// blended with new values and stored back to the same place are a masked store to
     /// LLVM's x86 back end (store(select(m, new, load(p)), p) → vmaskmovps), and on AMD's
-    /// Zen 2 and Zen 3 a 256-bit vmaskmovps store is microcoded: in benchmark (a) on a Zen 3
-    /// two of them a quad took a fifth of a draw (docs/raster.md §Speed, session 25). Loaded
+    /// Zen 2 and Zen 3 a 256-bit vmaskmovps store is microcoded and slow (docs/engine.md
+    /// §Instruction sets). Loaded
     /// lanes passed through `opaque` before the blend are not a load to the back end, and the
     /// blend is stored whole. (On x86-64 an empty `asm!` on the register; no instruction.)
     #[inline(always)]

@@ -6,8 +6,6 @@
 //! (llvmpipe's determinism by ownership). Read-back converts to GL's linear, bottom-left-origin
 //! order (glReadPixels), and PNG output writes the top row first.
 
-use std::path::Path;
-
 /// Tile edge in pixels.
 pub const TILE: usize = 64;
 pub const TILE_PIXELS: usize = TILE * TILE;
@@ -251,40 +249,6 @@ impl Framebuffer {
         out
     }
 
-    /// The colour buffer as an 8-bit image, top row first (as PNG stores it).
-    pub fn to_image(&self) -> image::RgbaImage {
-        let px = self.read_rgba8();
-        let mut img = image::RgbaImage::new(self.width as u32, self.height as u32);
-        for y in 0..self.height {
-            for x in 0..self.width {
-                img.put_pixel(x as u32, (self.height - 1 - y) as u32, image::Rgba(px[y * self.width + x]));
-            }
-        }
-        img
-    }
-
-    /// Writes the colour buffer as PNG, atomically (temp file + rename).
-    pub fn save_png(&self, path: &Path) -> Result<(), String> {
-        crate::io::write_png_atomic(&self.to_image(), path)
-    }
-
-    /// Writes the colour buffer as a linear float OpenEXR image (top row first), atomically.
-    pub fn save_exr(&self, path: &Path) -> Result<(), String> {
-        let (w, h) = (self.width, self.height);
-        let px = self.read_color();
-        let mut img = image::Rgba32FImage::new(w as u32, h as u32);
-        for y in 0..h {
-            for x in 0..w {
-                img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba(px[y * w + x]));
-            }
-        }
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        image::DynamicImage::ImageRgba32F(img)
-            .write_to(&mut bytes, image::ImageFormat::OpenExr)
-            .map_err(|e| format!("{}: cannot encode EXR: {e}", path.display()))?;
-        crate::io::write_atomic(path, bytes.get_ref())
-    }
-
     /// Disjoint per-tile views for a draw reaching the tiles t with `reached[t]`: those are
     /// marked written, and each takes its pending clears along, to fill before its first
     /// primitive (`TileMut::open`); the others keep theirs.
@@ -511,16 +475,5 @@ mod tests {
         assert!(Framebuffer::new(0, 10, Attachments::ALL).is_err());
         assert!(Framebuffer::new(100_000, 10, Attachments::ALL).is_err());
         assert!(Framebuffer::new(1, 1, Attachments::ALL).is_ok());
-    }
-
-    #[test]
-    fn readback_is_bottom_up_and_png_top_down() {
-        let mut fb = Framebuffer::new(70, 3, Attachments::COLOR_DEPTH).unwrap();
-        let i = fb.index(69, 0);
-        fb.color[i] = [1.0, 0.0, 0.0, 1.0];
-        fb.touch_all();
-        assert_eq!(fb.read_rgba8()[69], [255, 0, 0, 255]);
-        let img = fb.to_image();
-        assert_eq!(img.get_pixel(69, 2).0, [255, 0, 0, 255]);
     }
 }

@@ -10,6 +10,7 @@
 //! `render_bundle` draws a bundle from those files alone through the same `draw_hybrid` as the
 //! renderer, so its bytes equal the reference images (tested).
 
+use crate::io::FramebufferImages;
 use std::path::Path;
 
 use glam::DVec3;

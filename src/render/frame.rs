@@ -1,4 +1,4 @@
-//! One frame, end to end (PAPER.md §3.1, Fig. 7 steps 4–12): light SH for the frame → shadow
+//! One frame, end to end (docs/paper.md §3.1, Fig. 7 steps 4–12): light SH for the frame → shadow
 //! pass (only when planned) → main pass with the paper's shaders, per object with its flags →
 //! the framebuffer; with the time of each pass.
 
@@ -28,7 +28,7 @@ pub struct ShadowInputs {
     pub pcf: bool,
 }
 
-/// Everything a hybrid frame needs besides the objects' arrays (PAPER.md Fig. 8/9's uniforms).
+/// Everything a hybrid frame needs besides the objects' arrays (docs/paper.md Fig. 8/9's uniforms).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FrameInputs {
     pub width: usize,

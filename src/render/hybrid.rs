@@ -1,4 +1,4 @@
-//! The paper's shaders (PAPER.md §2.4 and §3, Fig. 8 and Fig. 9) as Rust vertex and fragment
+//! The paper's shaders (docs/paper.md §2.4 and §3, Fig. 8 and Fig. 9) as Rust vertex and fragment
 //! shaders, line by line.
 //!
 //! Spaces: the paper works in eye space. Positions and normals here are in world space (objects
@@ -289,8 +289,8 @@ impl HybridFs<'_> {
                 None => F4::new(quad.varying(12 + k)),
             }
         }
-        // (No closures here at all: one of them stopped being inlined when the triangle loop
-        // grew its block-of-quads path, car +3 % instructions.)
+        // (Plain functions, not closures: the quad loop needs them inlined, and a closure
+        // here is not reliably.)
         let c = [
             channel(dim, lit, p, ms[0], ls[0], diffuse(quad, &surface, 0)),
             channel(dim, lit, p, ms[1], ls[1], diffuse(quad, &surface, 1)),

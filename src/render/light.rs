@@ -1,4 +1,4 @@
-//! The light of each frame (PAPER.md §3.1 step 4): its direction (turned by the scene's
+//! The light of each frame (docs/paper.md §3.1 step 4): its direction (turned by the scene's
 //! animation) and its SH coefficients, projected in closed form (the cone's zonal
 //! coefficients turned to the direction), by Monte Carlo over the paper's 10,000 samples, or by
 //! SH rotation of frame 0's coefficients.

@@ -1,4 +1,4 @@
-//! The hybrid frame renderer (PAPER.md §2.2–2.4, §3.1–3.4): frame plan → per-frame light SH →
+//! The hybrid frame renderer (docs/paper.md §2.2–2.4, §3.1–3.4): frame plan → per-frame light SH →
 //! shadow-map pass → main pass with the paper's Fig. 8/9 shaders, all on the reference
 //! rasterizer. The transfer comes from the precompute (loaded from its cache or computed).
 

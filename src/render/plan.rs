@@ -1,5 +1,5 @@
 //! The frame plan: only the passes and shader variants a scene needs, as the paper's per-draw
-//! flags do (PAPER.md §3, Fig. 9): no shadow-map pass when nothing receives shadows (or nothing
+//! flags do (docs/paper.md §3, Fig. 9): no shadow-map pass when nothing receives shadows (or nothing
 //! casts), specular only where material.specular.r > 0.1 (the paper's test), the SH dot only for
 //! objects with transfer, no texture fetch without a texture, and no precompute for objects
 //! without SH.

@@ -1,4 +1,4 @@
-//! The shadow-map pass (PAPER.md §2.2, §3.1 step 5): depth only, from the directional light,
+//! The shadow-map pass (docs/paper.md §2.2, §3.1 step 5): depth only, from the directional light,
 //! into a square f32 depth texture, with polygon offset against acne.
 //!
 //! The orthographic frustum is fitted to the bounding sphere of the casters and receivers, so

@@ -14,6 +14,7 @@
 
 pub mod plot;
 
+use crate::io::FramebufferImages;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

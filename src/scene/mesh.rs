@@ -1,5 +1,5 @@
 //! Triangle meshes from OBJ files (through tobj), welded and with smooth vertex normals: the
-//! geometry whose vertices receive transfer (PAPER.md §2.1.6, "per vertex").
+//! geometry whose vertices receive transfer (docs/paper.md §2.1.6, "per vertex").
 //!
 //! Rules (docs/scene.md §Meshes):
 //! - Faces are triangulated (fans, by tobj). Positions are welded by exact equality of their

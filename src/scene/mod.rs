@@ -14,7 +14,7 @@ use serde::Deserialize;
 pub use mesh::{Mesh, MeshError};
 pub use view::{CameraSpec, ImageSpec, LightProjection, LightSpec, MaterialSpec, ShadowSpec};
 
-/// Which transfer an object receives (PAPER.md eq 13-2).
+/// Which transfer an object receives (docs/paper.md eq 13-2).
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum TransferKind {

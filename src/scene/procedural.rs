@@ -1,5 +1,5 @@
 //! Geometry the project generates itself: the paper's floor (a grid of 64×64 quads, 8,192
-//! triangles, PAPER.md §3.4) and test solids (boxes, wells) for the precompute's analytic tests.
+//! triangles, docs/paper.md §3.4) and test solids (boxes, wells) for the precompute's analytic tests.
 
 use super::mesh::{Mesh, MeshError};
 

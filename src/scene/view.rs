@@ -48,7 +48,7 @@ pub enum LightProjection {
     /// The cone's exact zonal coefficients turned to the light's direction.
     #[default]
     ClosedForm,
-    /// Monte Carlo over the paper's 10,000 samples (PAPER.md eq 9).
+    /// Monte Carlo over the paper's 10,000 samples (docs/paper.md eq 9).
     MonteCarlo,
     /// Frame 0 projected in closed form, later frames by SH rotation of it.
     Rotation,
@@ -67,7 +67,7 @@ impl Default for LightAnimation {
     }
 }
 
-/// The directional light of PAPER.md §3: a direction towards the light, a colour for the SH
+/// The directional light of docs/paper.md §3: a direction towards the light, a colour for the SH
 /// (diffuse) term, a specular colour, and the angular radius of the cone that represents it in
 /// SH (a delta has no soft shadows).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -95,7 +95,7 @@ impl Default for LightSpec {
     }
 }
 
-/// The shadow-map pass (PAPER.md §2.2).
+/// The shadow-map pass (docs/paper.md §2.2).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShadowSpec {

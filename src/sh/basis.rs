@@ -1,4 +1,4 @@
-//! The real spherical-harmonics basis y_l^m, PAPER.md eqs 4–6, index i = l(l+1) + m.
+//! The real spherical-harmonics basis y_l^m, docs/paper.md eqs 4–6, index i = l(l+1) + m.
 //!
 //! y_l^m = √2 K_l^m cos(mφ) P_l^m(cosθ) (m > 0), √2 K_l^m sin(−mφ) P_l^{−m}(cosθ) (m < 0),
 //! K_l^0 P_l^0(cosθ) (m = 0), with the Condon–Shortley phase (−1)^m inside P_m^m (eq 6-2).
@@ -19,12 +19,12 @@
 
 use std::f64::consts::PI;
 
-use super::dd::Dd;
+use crate::math::dd::DoubleDouble;
 
 /// 1/(2√π) = y_0^0.
 pub const Y00: f64 = 0.282_094_791_773_878_14;
 
-/// The coefficient index of (l, m): i = l(l+1) + m (PAPER.md §2.1).
+/// The coefficient index of (l, m): i = l(l+1) + m (docs/paper.md §2.1).
 #[inline]
 pub const fn index(l: usize, m: i64) -> usize {
     ((l * (l + 1)) as i64 + m) as usize
@@ -91,28 +91,28 @@ pub fn eval_unit(bands: usize, d: [f64; 3], out: &mut [f64]) {
     let sqrt2 = std::f64::consts::SQRT_2;
     // (x + iy)^m = sin^m θ · (cos mφ + i sin mφ), and P̄_m^m / sin^m θ: both in double-double
     // (dd.rs explains why), rounded to f64 only when a value is written.
-    let (mut cm, mut sm) = (Dd::from(1.0), Dd::ZERO);
-    let mut pmm = Dd::from(Y00);
+    let (mut cm, mut sm) = (DoubleDouble::from(1.0), DoubleDouble::ZERO);
+    let mut pmm = DoubleDouble::from(Y00);
     // Near the poles the Legendre recurrence is sensitive to z at the rate l²/2, so a z that
     // disagrees with x² + y² by one rounding of 1.0 would cost 1e-11 at l = 1000. There z is
     // re-derived in double-double from the exact x² + y² (an error-free sum of products): the
     // direction evaluated is then unit to ~1e-32 and within one f64 rounding of the input.
     let zd = if z.abs() >= 0.5 {
-        let s2 = Dd::prod(x, x) + Dd::prod(y, y);
-        let c = (Dd::from(1.0) - s2).sqrt();
+        let s2 = DoubleDouble::prod(x, x) + DoubleDouble::prod(y, y);
+        let c = (DoubleDouble::from(1.0) - s2).sqrt();
         if z < 0.0 { -c } else { c }
     } else {
-        Dd::from(z)
+        DoubleDouble::from(z)
     };
     for m in 0..bands {
         if m > 0 {
             let mf = m as f64;
-            pmm = -(pmm * Dd::div_f64(2.0 * mf + 1.0, 2.0 * mf).sqrt());
+            pmm = -(pmm * DoubleDouble::div_f64(2.0 * mf + 1.0, 2.0 * mf).sqrt());
             let c = cm.mul_f64(x) - sm.mul_f64(y);
             sm = cm.mul_f64(y) + sm.mul_f64(x);
             cm = c;
         }
-        let put = |out: &mut [f64], l: usize, p: Dd| {
+        let put = |out: &mut [f64], l: usize, p: DoubleDouble| {
             if m == 0 {
                 out[index(l, 0)] = p.to_f64();
             } else {
@@ -126,14 +126,14 @@ pub fn eval_unit(bands: usize, d: [f64; 3], out: &mut [f64]) {
             continue;
         }
         let mut p2 = pmm;
-        let mut p1 = pmm * Dd::from(2.0 * m as f64 + 3.0).sqrt() * zd;
+        let mut p1 = pmm * DoubleDouble::from(2.0 * m as f64 + 3.0).sqrt() * zd;
         put(out, m + 1, p1);
         let m2 = (m * m) as f64;
         for l in m + 2..bands {
             let lf = l as f64;
-            let a = Dd::div_f64(4.0 * lf * lf - 1.0, lf * lf - m2).sqrt();
+            let a = DoubleDouble::div_f64(4.0 * lf * lf - 1.0, lf * lf - m2).sqrt();
             let lm1 = lf - 1.0;
-            let b = Dd::div_f64(lm1 * lm1 - m2, 4.0 * lm1 * lm1 - 1.0).sqrt();
+            let b = DoubleDouble::div_f64(lm1 * lm1 - m2, 4.0 * lm1 * lm1 - 1.0).sqrt();
             let p = a * (p1 * zd - b * p2);
             p2 = p1;
             p1 = p;

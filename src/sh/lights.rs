@@ -1,4 +1,4 @@
-//! Lights as spherical functions L(s) (PAPER.md eq 13-1): each can be evaluated at a direction,
+//! Lights as spherical functions L(s) (docs/paper.md eq 13-1): each can be evaluated at a direction,
 //! projected by Monte Carlo (eq 9) and, where one exists, projected in closed form
 //! (zonal.rs: cone, clamped cosine, sky, Green's test light). An environment map has no closed
 //! form and is always projected by Monte Carlo over the sample set.

@@ -1,10 +1,9 @@
-//! Spherical harmonics: the math of PAPER.md §2.1.2–2.1.6.
+//! Spherical harmonics: the math of docs/paper.md §2.1.2–2.1.6.
 //!
 //! sampling (eq 3) → basis (eqs 4–6) → table + projection (eqs 7–9, 13) → lights (closed forms
 //! in zonal) → rotation. Everything is f64; conventions are in docs/sh.md.
 
 pub mod basis;
-pub mod dd;
 pub mod lights;
 pub mod project;
 pub mod quadrature;

@@ -1,4 +1,4 @@
-//! Projection onto SH and back: PAPER.md eq 7 (projection), eq 8 (reconstruction), eq 9 (its
+//! Projection onto SH and back: docs/paper.md eq 7 (projection), eq 8 (reconstruction), eq 9 (its
 //! Monte Carlo estimate) and the dot product of eq 13 that gives a vertex its diffuse light.
 //!
 //! The basis is evaluated once per sample into an [`ShTable`] (N × n² values, 160,000 for the

@@ -1,5 +1,5 @@
 //! Rotation of SH coefficient vectors, for any band count: the light of frame k from frame 0's
-//! coefficients (PAPER.md §3.1 projects the light every frame; a rotation is the exact shortcut
+//! coefficients (docs/paper.md §3.1 projects the light every frame; a rotation is the exact shortcut
 //! when the light only turns).
 //!
 //! Method: Ivanic & Ruedenberg (1996, with the 1998 erratum) recurrences, which build the

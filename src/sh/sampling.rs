@@ -1,4 +1,4 @@
-//! Spherical sampling: PAPER.md eq 3 with the paper's √N×√N jittered strata (Green 2003).
+//! Spherical sampling: docs/paper.md eq 3 with the paper's √N×√N jittered strata (Green 2003).
 //!
 //! (θ, φ) = (2·arccos(√(1 − ξx)), 2π·ξy) maps the unit square onto the sphere with uniform
 //! density, so every sample carries the same Monte Carlo weight 4π/N (eq 2).
@@ -18,7 +18,7 @@
 use rand_core::Rng;
 use rand_pcg::Pcg64;
 
-/// The paper's sample count (PAPER.md §3).
+/// The paper's sample count (docs/paper.md §3).
 pub const PAPER_SAMPLES: usize = 10_000;
 /// The default seed for every sampler in prtref (documented in docs/sh.md).
 pub const DEFAULT_SEED: u64 = 0x5052_5452_4546; // "PRTREF"

@@ -3,7 +3,7 @@
 //! it, else AVX2 (with BMI1, BMI2, LZCNT and POPCNT: `avx2_detected`), else x86-64's baseline
 //! SSE2 (and elsewhere the target's own).
 //!
-//! All give the same bits (docs/raster.md §Determinism): AVX2 here is only wider registers
+//! All give the same bits (docs/engine.md §Instruction sets): AVX2 here is only wider registers
 //! and three-operand forms of the same IEEE operations, lane by lane, and the AVX-512 copies
 //! are the AVX2 source compiled again, where LLVM may also use EVEX forms — mask registers,
 //! `vpternlog`, broadcasts folded into operands, wider lanes — of the same exact integer and
@@ -146,8 +146,8 @@ impl Isa {
 /// The features of the AVX2 forms' `#[target_feature]`s: AVX2, and x86-64-v3's integer
 /// extensions beside it — BMI1 and BMI2 (three-operand shifts and bit fields, `andn`,
 /// `blsr`), LZCNT and POPCNT. They are integer instructions only, exact like the ones they
-/// replace, so they change no bit of any image; they cut (a)'s instructions a draw from
-/// 112.71 to 111.12 M. (FMA, also in v3, is never enabled: docs/raster.md §Determinism.)
+/// replace, so they change no bit of any image. (FMA, also in v3, is never enabled:
+/// docs/engine.md.)
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn avx2_detected() -> bool {
     use std::arch::is_x86_feature_detected as has;

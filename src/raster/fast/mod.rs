@@ -7,7 +7,7 @@
 //! primitives in submission order: spans, 2×2 quads, interpolation (scan.rs, line.rs) →
 //! per-fragment operations (fragment.rs). A small triangle of shared vertices is set up in
 //! each tile that draws it instead of in assembly (the same function on the same vertices:
-//! docs/raster.md §Setup in the tile).
+//! docs/engine.md).
 //!
 //! Determinism by ownership (llvmpipe's): each tile is one thread's disjoint slice of the
 //! target and sees its primitives in API order, so every pixel is written by one thread in
@@ -455,8 +455,8 @@ impl<const V: usize> Batch<'_, V> {
 
 /// A chunk's set-up primitive records, one array per kind (`RECORD`'s bits say which). A
 /// triangle's record is aligned to cache lines (`TriRecord`): it is read by a tile that did
-/// not write it, from memory; a 256-byte record at an 8-byte boundary spanned five lines
-/// instead of four ((a) 3–4 % faster aligned), and a `TriRecord` of four varyings is three.
+/// not write it, from memory, and an unaligned record would touch one line more; a
+/// `TriRecord` of four varyings is three lines.
 struct Records<'a, const V: usize> {
     /// The chunk's window of the draw's record arena (`arena.rs`, in huge pages where the
     /// kernel gives them): its records are `tris[..ntris]`; the slots past them hold an
@@ -711,9 +711,7 @@ impl<const V: usize> Assembled<'_, '_, V> {
         }
         // The entries' tiles from the lanes in the baseline's copy; the AVX2 copy comes here
         // only for a draw's first records (no kept slots yet), and bins their boxes one by
-        // one. Instructions a draw of (a), AVX2 / baseline: this 127.86 / 215.40 M; `tiles4`
-        // in both copies 128.98 / 215.22 (LLVM laid out the AVX2 copy's hot path otherwise);
-        // in neither 127.95 / 216.61.
+        // one.
         let tiles = (!avx2).then(|| self.bins.tiles4(&f.bbox));
         for l in 0..4 {
             if f.live[l] {
@@ -915,9 +913,8 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // list stays in submission order); a tile later walks the chunks in order. Keeping a
     // tile's primitives inside one chunk-sized array keeps the scan's reads in cache. Chunks
     // of 1,024 to 4,096 primitives, at least four a thread where the draw has that many:
-    // a tile walks each chunk's list of it, and with lists of a few entries the end of each
-    // was a mispredicted branch (4,096 for (a)'s 100K triangles: 25 lists a tile, ~20 entries
-    // each); fewer, longer chunks would leave a thread idle at the end of assembly. (Only
+    // a tile walks each chunk's list of it, and the end of each short list is a branch the
+    // predictor misses; fewer, longer chunks would leave a thread idle at the end of assembly. (Only
     // the work's division depends on the thread count, never an image.)
     let clamp = clamp_rect(fb, state);
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
@@ -1082,8 +1079,8 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
         // entries ahead while this one is scanned (a hint only: no effect on output).
         if let Some(pre) = &pre {
             // Mostly triangles set up here, whose vertices are mostly cached already: the
-            // look-ahead stays within a chunk's list (across chunks, as below, the car's frame
-            // was 0.3–0.6 ms slower, most of it in the shadow pass).
+            // look-ahead stays within a chunk's list (across chunks, as below, was slower for
+            // the scenes' meshes).
             for b in &batches {
                 let list = b.tile_list(t);
                 for (k, &e) in list.iter().enumerate() {
@@ -1140,8 +1137,8 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     if parallel && tiles.len() > 1 {
         // One tile per task: otherwise rayon cuts the tiles into a few runs per thread and
         // cuts a run again only when another thread steals it before it starts, so the run
-        // holding the car's tiles (a tenth of the tiles, half the work) kept one core busy
-        // while the other waited: 2 of the car's 7.5 ms main draw on two threads.
+        // holding a mesh's tiles (a tenth of the tiles, half the work) keeps one core busy
+        // while the others wait.
         tiles.into_par_iter().enumerate().with_max_len(1).for_each(run_tile);
     } else {
         tiles.into_iter().enumerate().for_each(run_tile);

@@ -1,4 +1,4 @@
-//! Scan conversion of one triangle inside one tile (docs/raster.md §Traversal): rows in pairs,
+//! Scan conversion of one triangle inside one tile (docs/engine.md): rows in pairs,
 //! each row's covered span from the edge functions (never a per-pixel test over the bounding
 //! box), fragments grouped into 2×2 quads aligned to even window coordinates, perspective-
 //! correct varyings for every lane (helpers included), and the per-fragment operations.
@@ -596,7 +596,7 @@ impl<'t> QuadBuffers<'t> {
 
     /// The tile's buffers borrowed, or None when it lacks one. (For one triangle: taking them
     /// out of the tile, and putting them back, in the scan loop's function made LLVM test the
-    /// buffers again at every quad of its other paths, (c) +3.7 % instructions.)
+    /// buffers again at every quad of its other paths.)
     #[inline(always)]
     pub fn borrow<'a>(tile: &'a mut TileMut<'_>) -> Option<QuadBuffers<'a>> {
         let (Some(depth), Some(color)) = (tile.depth.as_deref_mut(), tile.color.as_deref_mut()) else { return None };
@@ -801,11 +801,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
     // The block's first quad's offsets and place; a quad's are 2j columns and 2k rows on.
     // ((x + 0.5) − ox and adding a whole 2j to it are exact, as in `depth_rows`: the same
     // values as the quad's own (x + 0.5) − ox.) The lanes' offsets are read from a static:
-    // the same source with the constants inline came out 138.4 M instructions a draw of (a)
-    // instead of 133.2 (LLVM evaluated the planes in two-lane halves with shuffles between,
-    // having seen that lanes 0 and 2, and 1 and 3, share a column), and with the offsets
-    // per quad as before, 136.3 through a `black_box` (car's frame +1.5 %) — count any
-    // change here.
+    // with the constants inline LLVM evaluates the planes in two-lane halves with shuffles
+    // between, having seen that lanes 0 and 2, and 1 and 3, share a column.
     static LANES: [[f64; 4]; 2] = [LANE_X, LANE_Y];
     let [lane_x, lane_y] = &LANES;
     let rx0: [f64; 4] = std::array::from_fn(|l| blk.xb as f64 + lane_x[l] - ox);
@@ -824,7 +821,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
         // from the block's: 2j and 2k, and the quad's place in the block, read by the quad's
         // bit from a static (`QUAD_STEPS`) rather than made from it. (Per quad, not from a
         // table made per triangle: read from the table, the planes' evaluations for a
-        // shader reading many varyings were not vectorised, car +1.6 %.)
+        // shader reading many varyings were not vectorised.)
         let step = &QUAD_STEPS[(b >> 2) as usize & 15];
         let (fj, fk) = (step.dx, step.dy);
         let rx: &[f64; 4] = &std::array::from_fn(|l| rx0[l] + fj);
@@ -912,8 +909,8 @@ unsafe fn blend_row_avx2(row: &mut [[f32; 4]; 2], a: [f32; 4], b: [f32; 4], m: &
         let new = _mm256_set_m128(_mm_loadu_ps(b.as_ptr()), _mm_loadu_ps(a.as_ptr()));
         let (mut old, mask) = (_mm256_loadu_ps(p), _mm256_loadu_ps(m.as_ptr() as *const f32));
         // The loaded row through an empty `asm!` (`F4::opaque`'s reason): without it LLVM
-        // made the blend and its store one masked store, microcoded on AMD's Zen 2 and 3,
-        // where (a) then took 1.27–1.30 times as long (docs/raster.md §Speed, session 25).
+        // makes the blend and its store one masked store, microcoded on AMD's Zen 2 and 3
+        // (docs/engine.md §Instruction sets).
         std::arch::asm!("/* {0} */", inout(ymm_reg) old, options(pure, nomem, nostack, preserves_flags));
         _mm256_storeu_ps(p, _mm256_blendv_ps(old, new, mask));
     }

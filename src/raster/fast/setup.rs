@@ -1,4 +1,4 @@
-//! Triangle setup (docs/raster.md §Setup): perspective divide, viewport transform, snapping to
+//! Triangle setup (docs/raster.md §Primitives, §Coverage, §Attributes; docs/engine.md): perspective divide, viewport transform, snapping to
 //! 8 sub-pixel bits, culling by the signed area of the snapped vertices, the canonical vertex
 //! rotation, the exact i64 edge functions with the top-left tie rule, and the attribute planes
 //! (depth linear in window space, varyings perspective-correct, GL/Vulkan's formula).
@@ -1028,9 +1028,8 @@ unsafe fn rows_avx2(k: [i32; 3], sx: [i32; 3], dk: [i32; 3], rows: i64, window: 
 /// `block_quads_for`'s eight rows in 256-bit lanes, in quad order (`cover_avx2`), from the
 /// edges' values and steps as `rows_avx2` takes them. (Its three lines of lane set-up are
 /// `rows_avx2`'s, written again on purpose: shared through a function, and so too the
-/// portable tail of `block_mask` and `block_quads_for`, LLVM laid out the scan loop's AVX2
-/// copy otherwise, (c) 92.95 → 93.39 M instructions a draw, the baseline's (a) 208.82 →
-/// 209.72 M.)
+/// portable tail of `block_mask` and `block_quads_for`, LLVM lays out the scan loop's AVX2
+/// copy worse.)
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]

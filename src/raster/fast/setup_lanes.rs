@@ -1,9 +1,9 @@
-//! Setup of four triangles at once (docs/raster.md §Setup in lanes): the common case of a
+//! Setup of four triangles at once (docs/engine.md): the common case of a
 //! draw whose vertices are shaded where they are used (a triangle soup: `draw`'s
 //! `in_assembly`) — filled, no polygon offset, every vertex finite and inside every clip
 //! plane — with the perspective divide, the viewport transform, the snapping and the attribute
-//! planes (PAPER.md's rasterisation stage; GL 4.6 §13.8.1 and §14.6) computed in f64 lanes, one
-//! triangle a lane. The arithmetic is `to_window`'s and `setup_triangle`'s, operation for
+//! planes (GL 4.6 §13.8.1 and §14.6; the spec engine's `to_window` and `setup`) computed in f64
+//! lanes, one triangle a lane. The arithmetic is `to_window`'s and `setup_triangle`'s, operation for
 //! operation and in their order: IEEE +, −, ×, ÷ are correctly rounded lane by lane whatever
 //! the register width, so every lane has the bits the one-triangle path gives it. The integer
 //! decisions — culling, the pixel box, the canonical vertex order — are `coverage_xy`'s and
@@ -12,14 +12,10 @@
 //! doubled area, below 2^53, is exact as well, and the decisions are lane masks.
 //!
 //! Why lanes: a small triangle's setup is a few hundred floating-point operations on data with
-//! no branches between them, and one triangle at a time they ran one or two to an
-//! instruction. Four triangles fill a 256-bit register (AVX2; two SSE2 registers on the
-//! baseline): the benchmark's (a) went from 111 to 68 M instructions of assembly and binning a
-//! draw; with the integer decisions in lanes as well (they were setup's functions per lane,
-//! and the canonical vertices were gathered through each lane's index), the whole draw went
-//! from 166.7 to 149.4 M instructions (session 16). The records' stores were then a third of
-//! it, lane by lane through the stack; on AVX2 they are transposes of the lanes, four values
-//! a store (`write_kept`, session 19).
+//! no branches between them, which one triangle at a time leaves most of the machine idle.
+//! Four triangles fill a 256-bit register (AVX2; two SSE2 registers on the baseline), the
+//! integer decisions included; on AVX2 the records are stored by transposing the lanes, four
+//! values a store (`write_kept`).
 //!
 //! Anything else — a vertex outside a plane or not finite, a vertex beyond ±2^17 pixels — and
 //! the caller sets the four up one at a time, in order: the lanes only ever take the cases
@@ -260,13 +256,11 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
         ]
     };
     let vm = [vertex_masks(0), vertex_masks(1), vertex_masks(2)];
-    // On AVX2 each value is two blends on the masks' signs (`pick_avx2`; the bitwise picks
-    // below, three ands and two ors a value, which the portable lanes keep, counted 120.12 M
-    // instructions a draw of (a) against 117.80). Without AVX2 (SSE2 has no 64-bit integer
-    // compares), LLVM left the bitwise picks scalar: there each lane's value is gathered by
-    // its vertex's number instead (the same value every way: exactly one of the masks is set).
-    // (`m` is taken in each branch: taken once above the branch, the same code gave the AVX2
-    // copy 1.4 % more instructions a draw, LLVM's choice.)
+    // On AVX2 each value is two blends on the masks' signs (`pick_avx2`); the portable lanes
+    // keep the bitwise picks below, three ands and two ors a value. Without AVX2 (SSE2 has no
+    // 64-bit integer compares) the bitwise picks do not vectorise: there each lane's value is
+    // gathered by its vertex's number instead (the same value every way: exactly one of the
+    // masks is set).
     let pick = |a: &[L; 3], k: usize| -> L {
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {
@@ -601,9 +595,7 @@ fn assemble_fours_body<const V: usize, VS: VertexShader<V>>(
         let sh = |k: usize| vs.shade(&vertices[four[k] as usize]);
         let o = [[sh(0), sh(1), sh(2)], [sh(3), sh(4), sh(5)], [sh(6), sh(7), sh(8)], [sh(9), sh(10), sh(11)]];
         let st = state;
-        // (`setup4`'s picks chosen here, by the flag the two compiled copies pass: carried as
-        // a const parameter through this function instead, the AVX2 copy's code came out
-        // 1.4 % longer — LLVM's partitioning, not the code — docs/raster.md, session 17.)
+        // (`setup4`'s picks chosen here, by the flag the two compiled copies pass.)
         let sink = &mut Pushed { out: &mut *out, avx2 };
         let taken = if avx2 {
             setup4::<V, true>(&o, &st.viewport, st.cull, st.front_face, clamp, VS::FLAT, read, sink)

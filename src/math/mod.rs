@@ -2,6 +2,8 @@
 //! (column-major, column vectors, as GL). glam's f64 types are scalar code on every target, and
 //! Rust never fuses a·b + c, so these give the same bits everywhere; tan comes from `libm`.
 
+pub mod dd;
+
 use glam::{DMat4, DVec3, DVec4};
 
 /// gluPerspective: fovy in radians, depth mapped to NDC [−1, 1] (near → −1).

@@ -9,23 +9,23 @@
 //! the same on every machine whether or not it has FMA.
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dd {
+pub struct DoubleDouble {
     pub hi: f64,
     pub lo: f64,
 }
 
 #[inline]
-fn two_sum(a: f64, b: f64) -> Dd {
+fn two_sum(a: f64, b: f64) -> DoubleDouble {
     let s = a + b;
     let bb = s - a;
     let e = (a - (s - bb)) + (b - bb);
-    Dd { hi: s, lo: e }
+    DoubleDouble { hi: s, lo: e }
 }
 
 #[inline]
-fn quick_two_sum(a: f64, b: f64) -> Dd {
+fn quick_two_sum(a: f64, b: f64) -> DoubleDouble {
     let s = a + b;
-    Dd { hi: s, lo: b - (s - a) }
+    DoubleDouble { hi: s, lo: b - (s - a) }
 }
 
 #[inline]
@@ -37,25 +37,25 @@ fn split(a: f64) -> (f64, f64) {
 }
 
 #[inline]
-fn two_prod(a: f64, b: f64) -> Dd {
+fn two_prod(a: f64, b: f64) -> DoubleDouble {
     let p = a * b;
     let (ah, al) = split(a);
     let (bh, bl) = split(b);
     let e = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
-    Dd { hi: p, lo: e }
+    DoubleDouble { hi: p, lo: e }
 }
 
-impl Dd {
-    pub const ZERO: Dd = Dd { hi: 0.0, lo: 0.0 };
+impl DoubleDouble {
+    pub const ZERO: DoubleDouble = DoubleDouble { hi: 0.0, lo: 0.0 };
 
     #[inline]
-    pub fn from(a: f64) -> Dd {
-        Dd { hi: a, lo: 0.0 }
+    pub fn from(a: f64) -> DoubleDouble {
+        DoubleDouble { hi: a, lo: 0.0 }
     }
 
     /// The exact product a·b.
     #[inline]
-    pub fn prod(a: f64, b: f64) -> Dd {
+    pub fn prod(a: f64, b: f64) -> DoubleDouble {
         two_prod(a, b)
     }
 
@@ -65,14 +65,14 @@ impl Dd {
     }
 
     #[inline]
-    pub fn mul_f64(self, b: f64) -> Dd {
+    pub fn mul_f64(self, b: f64) -> DoubleDouble {
         let p = two_prod(self.hi, b);
         quick_two_sum(p.hi, p.lo + self.lo * b)
     }
 
     /// a / b for f64 operands, to double-double precision.
     #[inline]
-    pub fn div_f64(a: f64, b: f64) -> Dd {
+    pub fn div_f64(a: f64, b: f64) -> DoubleDouble {
         let q1 = a / b;
         let p = two_prod(q1, b);
         let r = (a - p.hi) - p.lo;
@@ -81,15 +81,15 @@ impl Dd {
 
     /// The exact sum a + b.
     #[inline]
-    pub fn sum(a: f64, b: f64) -> Dd {
+    pub fn sum(a: f64, b: f64) -> DoubleDouble {
         two_sum(a, b)
     }
 
     /// √self for self ≥ 0 (one Newton step from the f64 root).
     #[inline]
-    pub fn sqrt(self) -> Dd {
+    pub fn sqrt(self) -> DoubleDouble {
         if self.hi <= 0.0 {
-            return Dd::ZERO;
+            return DoubleDouble::ZERO;
         }
         let s = libm::sqrt(self.hi);
         let r = self - two_prod(s, s);
@@ -97,10 +97,10 @@ impl Dd {
     }
 }
 
-impl std::ops::Add for Dd {
-    type Output = Dd;
+impl std::ops::Add for DoubleDouble {
+    type Output = DoubleDouble;
     #[inline]
-    fn add(self, b: Dd) -> Dd {
+    fn add(self, b: DoubleDouble) -> DoubleDouble {
         let s = two_sum(self.hi, b.hi);
         let t = two_sum(self.lo, b.lo);
         let s = quick_two_sum(s.hi, s.lo + t.hi);
@@ -108,42 +108,42 @@ impl std::ops::Add for Dd {
     }
 }
 
-impl std::ops::Neg for Dd {
-    type Output = Dd;
+impl std::ops::Neg for DoubleDouble {
+    type Output = DoubleDouble;
     #[inline]
-    fn neg(self) -> Dd {
-        Dd { hi: -self.hi, lo: -self.lo }
+    fn neg(self) -> DoubleDouble {
+        DoubleDouble { hi: -self.hi, lo: -self.lo }
     }
 }
 
-impl std::ops::Sub for Dd {
-    type Output = Dd;
+impl std::ops::Sub for DoubleDouble {
+    type Output = DoubleDouble;
     #[inline]
-    fn sub(self, b: Dd) -> Dd {
+    fn sub(self, b: DoubleDouble) -> DoubleDouble {
         self + (-b)
     }
 }
 
-impl std::ops::Mul for Dd {
-    type Output = Dd;
+impl std::ops::Mul for DoubleDouble {
+    type Output = DoubleDouble;
     #[inline]
-    fn mul(self, b: Dd) -> Dd {
+    fn mul(self, b: DoubleDouble) -> DoubleDouble {
         let p = two_prod(self.hi, b.hi);
         quick_two_sum(p.hi, p.lo + (self.hi * b.lo + self.lo * b.hi))
     }
 }
 
-impl std::ops::Div for Dd {
-    type Output = Dd;
+impl std::ops::Div for DoubleDouble {
+    type Output = DoubleDouble;
     /// self / b, to double-double precision (three steps of long division).
     #[inline]
-    fn div(self, b: Dd) -> Dd {
+    fn div(self, b: DoubleDouble) -> DoubleDouble {
         let q1 = self.hi / b.hi;
         let r = self - b.mul_f64(q1);
         let q2 = r.hi / b.hi;
         let r = r - b.mul_f64(q2);
         let q3 = r.hi / b.hi;
-        quick_two_sum(q1, q2) + Dd::from(q3)
+        quick_two_sum(q1, q2) + DoubleDouble::from(q3)
     }
 }
 
@@ -153,15 +153,15 @@ mod tests {
 
     #[test]
     fn sqrt_two_to_double_double() {
-        let r = Dd::from(2.0).sqrt();
+        let r = DoubleDouble::from(2.0).sqrt();
         // r² − 2 should vanish to ~1e-32.
-        let e = r * r - Dd::from(2.0);
+        let e = r * r - DoubleDouble::from(2.0);
         assert!(e.to_f64().abs() < 1e-30, "{e:?}");
-        let q = Dd::from(1.0) / Dd::from(3.0);
-        let e = q.mul_f64(3.0) - Dd::from(1.0);
+        let q = DoubleDouble::from(1.0) / DoubleDouble::from(3.0);
+        let e = q.mul_f64(3.0) - DoubleDouble::from(1.0);
         assert!(e.to_f64().abs() < 1e-31, "{e:?}");
-        let third = Dd::div_f64(1.0, 3.0);
-        let back = third.mul_f64(3.0) - Dd::from(1.0);
+        let third = DoubleDouble::div_f64(1.0, 3.0);
+        let back = third.mul_f64(3.0) - DoubleDouble::from(1.0);
         assert!(back.to_f64().abs() < 1e-31);
     }
 }
