@@ -868,6 +868,6 @@ fn ten_million_samples_in_bounded_memory() {
         method: Method::Raycast,
         epsilon: prtref::prt::DEFAULT_EPSILON,
     };
-    let err = prtref::prt::precompute(&scene, &opts, &|| {}).err().expect("refused");
+    let err = prtref::prt::precompute(&scene.prt_objects(), &opts, &|| {}).err().expect("refused");
     assert!(err.contains("too large"), "{err}");
 }

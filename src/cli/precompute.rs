@@ -70,7 +70,7 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
     let t_load = Instant::now();
     let mut scene = Scene::load(&a.scene).map_err(Failure::Run)?;
     let load_s = t_load.elapsed().as_secs_f64();
-    let mut opts = prt::Options::from_scene(&scene);
+    let mut opts = scene.settings.options();
     if let Some(n) = a.samples {
         opts.samples = n;
     }
@@ -128,7 +128,8 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
             b.inc(1);
         }
     };
-    let (results, timings, stats) = pool.install(|| prt::precompute(&scene, &opts, &tick)).map_err(Failure::Run)?;
+    let (results, timings, stats) =
+        pool.install(|| prt::precompute(&scene.prt_objects(), &opts, &tick)).map_err(Failure::Run)?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -1,18 +1,48 @@
 //! The precompute (docs/paper.md §2.1.6–2.1.7, §3.2): per-vertex shadowed transfer from hemi-cube
 //! visibility rendered on the reference rasterizer (hemicube.rs), an exact ray-cast oracle
 //! (raycast.rs over bvh.rs), the projection of eq 13-2 (transfer.rs), and the integrity-checked
-//! coefficient file (coeffs.rs) with .npy exports (npy.rs).
+//! coefficient file (coeffs.rs) with .npy exports (npy.rs), and the transfer cache (cache.rs).
+//!
+//! The precompute knows nothing of scene files: it takes world-space objects (`Object`) and
+//! its own `Options`; `scene` builds both from a scene file.
 
 pub mod bvh;
+pub mod cache;
 pub mod coeffs;
 pub mod hemicube;
 pub mod npy;
 pub mod raycast;
 pub mod transfer;
 
-use glam::DVec3;
+use glam::{DMat4, DVec3};
+use serde::Deserialize;
 
-use crate::scene::Scene;
+/// Which transfer an object receives (docs/paper.md eq 13-2).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TransferKind {
+    /// V from the hemi-cube (or ray casting): self- and inter-object shadows.
+    Shadowed,
+    /// V ≡ 1: the clamped cosine only.
+    Unshadowed,
+    /// No SH lighting, no precompute.
+    #[default]
+    None,
+}
+
+/// One object as the precompute sees it: its world-space geometry, the transform that placed
+/// it (part of its fingerprint) and the transfer it receives. Every object occludes.
+#[derive(Clone, Copy, Debug)]
+pub struct Object<'a> {
+    /// Its name: the cache file is NAME.prt.
+    pub name: &'a str,
+    pub positions: &'a [[f64; 3]],
+    /// Unit normals, one per position.
+    pub normals: &'a [[f64; 3]],
+    pub indices: &'a [[u32; 3]],
+    pub transform: &'a DMat4,
+    pub transfer: TransferKind,
+}
 
 /// ε, the eye's offset along the vertex normal, as a fraction of the scene's bounding-box
 /// diagonal (docs/precompute.md says how it was chosen).
@@ -32,16 +62,28 @@ pub fn check_epsilon(e: f64) -> Result<(), String> {
     }
 }
 
-/// The BVH over every triangle of the scene (all objects occlude, whether or not they receive
+/// The BVH over every triangle of the objects (all occlude, whether or not they receive
 /// transfer).
-pub fn scene_bvh(scene: &Scene) -> bvh::Bvh {
-    let mut tris = Vec::with_capacity(scene.triangle_count());
-    for o in &scene.objects {
-        for t in &o.mesh.indices {
-            tris.push(t.map(|i| DVec3::from(o.mesh.positions[i as usize])));
+pub fn bvh_of(objects: &[Object]) -> bvh::Bvh {
+    let mut tris = Vec::with_capacity(objects.iter().map(|o| o.indices.len()).sum());
+    for o in objects {
+        for t in o.indices {
+            tris.push(t.map(|i| DVec3::from(o.positions[i as usize])));
         }
     }
     bvh::Bvh::build(tris)
+}
+
+/// The diagonal of the objects' joint bounding box (ε and the far plane are fractions of it).
+pub fn diagonal(objects: &[Object]) -> f64 {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in objects.iter().flat_map(|o| o.positions) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (DVec3::from(hi) - DVec3::from(lo)).length()
 }
 
 /// What to precompute.
@@ -53,18 +95,6 @@ pub struct Options {
     pub method: transfer::Method,
     /// ε as a fraction of the scene diagonal.
     pub epsilon: f64,
-}
-
-impl Options {
-    /// The scene's `[precompute]` settings.
-    pub fn from_scene(scene: &Scene) -> Options {
-        let s = &scene.settings;
-        let method = match s.visibility {
-            crate::scene::Visibility::Hemicube => transfer::Method::Hemicube { res: s.hemicube_res },
-            crate::scene::Visibility::Raycast => transfer::Method::Raycast,
-        };
-        Options { samples: s.samples, bands: s.bands, seed: s.seed, method, epsilon: s.epsilon }
-    }
 }
 
 /// One object's result.
@@ -84,11 +114,10 @@ pub struct Timings {
 /// Computes the transfer of every object whose `transfer` is not `none` (objects without SH
 /// get none: the frame plan leaves them out), with all objects occluding.
 pub fn precompute(
-    scene: &Scene,
+    objects: &[Object],
     opts: &Options,
     on_vertex: &(dyn Fn() + Sync),
 ) -> Result<(Vec<ObjectTransfer>, Timings, transfer::TransferStats), String> {
-    use crate::scene::TransferKind;
     use std::time::Instant;
     if opts.samples == 0 || opts.bands == 0 || opts.bands > 32 {
         return Err(format!("samples must be ≥ 1 and bands in 1..=32 (got {} and {})", opts.samples, opts.bands));
@@ -106,21 +135,21 @@ pub fn precompute(
     let table = crate::sh::ShTable::new(crate::sh::SampleSet::stratified(opts.samples, opts.seed), opts.bands);
     timings.table = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let bvh = scene_bvh(scene);
+    let bvh = bvh_of(objects);
     timings.bvh = t1.elapsed().as_secs_f64();
-    let diag = scene.diagonal();
+    let diag = diagonal(objects);
     let eps = opts.epsilon * diag;
     let stats = transfer::TransferStats::default();
     let t2 = Instant::now();
     let mut out = vec![];
-    for (i, o) in scene.objects.iter().enumerate() {
+    for (i, o) in objects.iter().enumerate() {
         let method = match o.transfer {
             TransferKind::None => continue,
             TransferKind::Unshadowed => transfer::Method::Unshadowed,
             TransferKind::Shadowed => opts.method,
         };
         let inp = transfer::TransferInput { table: &table, bvh: &bvh, method, eps, far: 2.0 * diag, cull: true };
-        let q = transfer::compute(&inp, &o.mesh.positions, &o.mesh.normals, &stats, on_vertex)?;
+        let q = transfer::compute(&inp, o.positions, o.normals, &stats, on_vertex)?;
         let (visibility, res) = match method {
             transfer::Method::Hemicube { res } => (0, res as u32),
             transfer::Method::Raycast => (1, 0),
@@ -128,13 +157,13 @@ pub fn precompute(
         };
         let header = coeffs::Header {
             bands: opts.bands as u32,
-            vertices: o.mesh.positions.len() as u64,
+            vertices: o.positions.len() as u64,
             samples: opts.samples as u64,
             seed: opts.seed,
             visibility,
             hemicube_res: res,
             epsilon: eps,
-            fingerprint: coeffs::fingerprint(&o.mesh.positions, &o.mesh.normals, &o.transform),
+            fingerprint: coeffs::fingerprint(o.positions, o.normals, o.transform),
         };
         out.push(ObjectTransfer {
             object: i,

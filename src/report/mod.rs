@@ -524,7 +524,7 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
     let n2 = bands * bands;
     let sub = subset(scene, opts.vertices)?;
     let t = Instant::now();
-    let bvh = prt::scene_bvh(scene);
+    let bvh = prt::bvh_of(&scene.prt_objects());
     let bvh_s = t.elapsed().as_secs_f64();
     let mut notes = vec![];
     say(
@@ -571,7 +571,7 @@ pub fn run(scene: &Scene, opts: &Options, cache: &Path) -> Result<Report, String
         } else {
             let popts =
                 prt::Options { samples: n, bands, seed: scene.settings.seed, method, epsilon: scene.settings.epsilon };
-            let (res, times, _) = prt::precompute(scene, &popts, &|| {})?;
+            let (res, times, _) = prt::precompute(&scene.prt_objects(), &popts, &|| {})?;
             let mut tr: Vec<Option<Vec<f32>>> = vec![None; scene.objects.len()];
             for r in res {
                 tr[r.object] = Some(r.file.coeffs);

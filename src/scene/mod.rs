@@ -14,18 +14,7 @@ use serde::Deserialize;
 pub use mesh::{Mesh, MeshError};
 pub use view::{CameraSpec, ImageSpec, LightProjection, LightSpec, MaterialSpec, ShadowSpec};
 
-/// Which transfer an object receives (docs/paper.md eq 13-2).
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum TransferKind {
-    /// V from the hemi-cube (or ray casting): self- and inter-object shadows.
-    Shadowed,
-    /// V ≡ 1: the clamped cosine only.
-    Unshadowed,
-    /// No SH lighting, no precompute.
-    #[default]
-    None,
-}
+pub use crate::prt::TransferKind;
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -58,6 +47,18 @@ impl Default for PrecomputeSettings {
             hemicube_res: crate::prt::hemicube::DEFAULT_RES,
             epsilon: crate::prt::DEFAULT_EPSILON,
         }
+    }
+}
+
+impl PrecomputeSettings {
+    /// These settings as the precompute's options.
+    pub fn options(&self) -> crate::prt::Options {
+        use crate::prt::transfer::Method;
+        let method = match self.visibility {
+            Visibility::Hemicube => Method::Hemicube { res: self.hemicube_res },
+            Visibility::Raycast => Method::Raycast,
+        };
+        crate::prt::Options { samples: self.samples, bands: self.bands, seed: self.seed, method, epsilon: self.epsilon }
     }
 }
 
@@ -464,6 +465,21 @@ impl Scene {
     }
 
     /// The scene's bounding-box diagonal (the unit of ε).
+    /// The objects as the precompute takes them (`prt::Object`), in scene order.
+    pub fn prt_objects(&self) -> Vec<crate::prt::Object<'_>> {
+        self.objects
+            .iter()
+            .map(|o| crate::prt::Object {
+                name: &o.name,
+                positions: &o.mesh.positions,
+                normals: &o.mesh.normals,
+                indices: &o.mesh.indices,
+                transform: &o.transform,
+                transfer: o.transfer,
+            })
+            .collect()
+    }
+
     pub fn diagonal(&self) -> f64 {
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
         for o in &self.objects {
