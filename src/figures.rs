@@ -1,44 +1,18 @@
-//! The paper's figures as labelled PNG sheets (Fig. 6, 10, 11, 12), laid out and lettered with
-//! tiny-skia; the letters are the public-domain 8×8 bitmap font of the `font8x8` crate, drawn as
-//! filled squares, so the sheets are the same bytes everywhere.
+//! The paper's figures as labelled PNG sheets (Fig. 6, 10, 11, 12), laid out with tiny-skia and
+//! lettered by `text::draw_text`.
 
 use crate::io::FramebufferImages;
 use std::path::Path;
 
-use tiny_skia::{Color, IntSize, Paint, Pixmap, PixmapPaint, Rect, Transform};
+use tiny_skia::{Color, IntSize, Pixmap, PixmapPaint, Transform};
 
 use crate::render::frame::{Mode, Renderer};
 use crate::scene::Scene;
+use crate::text::draw_text;
 
 const PAD: u32 = 12;
 const LABEL_H: u32 = 28;
 const TITLE_H: u32 = 36;
-
-/// Draws `text` with its top-left at (x, y), each font pixel `scale` pixels wide.
-pub fn draw_text(pm: &mut Pixmap, x: f32, y: f32, text: &str, scale: f32, rgb: [u8; 3]) {
-    let mut paint = Paint::default();
-    paint.set_color_rgba8(rgb[0], rgb[1], rgb[2], 255);
-    for (k, ch) in text.chars().enumerate() {
-        let code = ch as usize;
-        let glyph =
-            if code < 128 { font8x8::legacy::BASIC_LEGACY[code] } else { font8x8::legacy::BASIC_LEGACY[b'?' as usize] };
-        for (row, bits) in glyph.iter().enumerate() {
-            for col in 0..8 {
-                if bits & (1 << col) != 0 {
-                    let r = Rect::from_xywh(
-                        x + (k as f32 * 8.0 + col as f32) * scale,
-                        y + row as f32 * scale,
-                        scale,
-                        scale,
-                    );
-                    if let Some(r) = r {
-                        pm.fill_rect(r, &paint, Transform::identity(), None);
-                    }
-                }
-            }
-        }
-    }
-}
 
 fn to_pixmap(img: &image::RgbaImage) -> Option<Pixmap> {
     // Opaque images: premultiplied and straight alpha are the same bytes.

@@ -14,3 +14,4 @@ pub mod scene;
 pub mod sh;
 #[cfg(test)]
 mod test_rng;
+pub mod text;

@@ -1,15 +1,13 @@
 //! `prtref compare` as another project's CI would use it: exit 0 within tolerance, 1 over it,
 //! 2 on bad input; JSON and the heat map.
 
-use std::process::Command;
+mod common;
 
+use common::prtref;
+
+/// `prtref compare ARGS`.
 fn run(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_prtref")).arg("compare").args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into(),
-        String::from_utf8_lossy(&o.stderr).into(),
-    )
+    prtref(&[&["compare"], args].concat())
 }
 
 #[test]

@@ -1,22 +1,15 @@
 //! `prtref precompute` end to end: files written, loadable, fingerprinted; thread counts give
 //! identical files; the npy export; errors for bad scenes and meshes.
 
+mod common;
+
+use common::{prtref, temp_dir};
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use prtref::prt::coeffs::{self, CoeffFile};
 use prtref::scene::Scene;
-
-fn prtref(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_prtref")).args(args).output().expect("run prtref");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into())
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("prtref-cli-pre-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 const SCENE: &str = r#"
 [precompute]
@@ -41,17 +34,17 @@ procedural = { kind = "box", min = [-0.2, 1.5, -0.2], max = [0.2, 1.6, 0.2] }
 
 #[test]
 fn precompute_writes_verified_files() {
-    let d = tmp("ok");
+    let d = temp_dir("ok");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SCENE).unwrap();
     let s = scene.to_str().unwrap();
     let (o1, o2) = (d.join("t1"), d.join("t2"));
     let npy = d.join("npy");
-    let (code, err) =
+    let (code, _, err) =
         prtref(&["precompute", s, "--out", o1.to_str().unwrap(), "--threads", "1", "--npy", npy.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("vertices/s") && err.contains("peak memory"), "summary: {err}");
-    let (code, err) = prtref(&["precompute", s, "--out", o2.to_str().unwrap(), "--threads", "2", "--quiet"]);
+    let (code, _, err) = prtref(&["precompute", s, "--out", o2.to_str().unwrap(), "--threads", "2", "--quiet"]);
     assert_eq!(code, 0, "{err}");
     assert!(err.is_empty(), "--quiet: {err}");
     for name in ["cube", "floor"] {
@@ -98,35 +91,36 @@ fn precompute_writes_verified_files() {
 
 #[test]
 fn raycast_and_unshadowed_flags() {
-    let d = tmp("flags");
+    let d = temp_dir("flags");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SCENE).unwrap();
     let s = scene.to_str().unwrap();
     let out = d.join("o");
-    let (code, err) = prtref(&["precompute", s, "--out", out.to_str().unwrap(), "--visibility", "raycast", "--quiet"]);
+    let (code, _, err) =
+        prtref(&["precompute", s, "--out", out.to_str().unwrap(), "--visibility", "raycast", "--quiet"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(CoeffFile::load(&out.join("cube.prt"), None).unwrap().header.visibility, 1);
-    let (code, err) = prtref(&["precompute", s, "--out", out.to_str().unwrap(), "--unshadowed", "--quiet"]);
+    let (code, _, err) = prtref(&["precompute", s, "--out", out.to_str().unwrap(), "--unshadowed", "--quiet"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(CoeffFile::load(&out.join("cube.prt"), None).unwrap().header.visibility, 2);
 }
 
 #[test]
 fn bad_inputs_fail_with_messages() {
-    let d = tmp("bad");
-    let (code, err) = prtref(&["precompute", "/nonexistent/scene.toml"]);
+    let d = temp_dir("bad");
+    let (code, _, err) = prtref(&["precompute", "/nonexistent/scene.toml"]);
     assert_eq!(code, 1);
     assert!(err.contains("/nonexistent/scene.toml"), "{err}");
     let scene = d.join("s.toml");
     std::fs::write(&scene, "[[object]]\nname = \"m\"\nmesh = \"bad.obj\"\ntransfer = \"shadowed\"\n").unwrap();
     std::fs::write(d.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
-    let (code, err) = prtref(&["precompute", scene.to_str().unwrap()]);
+    let (code, _, err) = prtref(&["precompute", scene.to_str().unwrap()]);
     assert_eq!(code, 1);
     assert!(err.contains("bad.obj:4") && err.contains("object 'm'"), "{err}");
     std::fs::write(&scene, SCENE).unwrap();
     for args in [["--hemicube-res", "7"], ["--bands", "0"], ["--samples", "0"], ["--threads", "0"], ["--epsilon", "2"]]
     {
-        let (code, err) = prtref(&["precompute", scene.to_str().unwrap(), args[0], args[1]]);
+        let (code, _, err) = prtref(&["precompute", scene.to_str().unwrap(), args[0], args[1]]);
         assert_eq!(code, 2, "{args:?}: {err}");
     }
 }

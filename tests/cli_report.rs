@@ -2,23 +2,9 @@
 //! markdown are written, the measured convergence slopes are where theory puts them, errors fall
 //! with N, and bad arguments fail with a message.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn prtref(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_prtref")).args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into(),
-        String::from_utf8_lossy(&o.stderr).into(),
-    )
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("prtref-cli-report-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use common::{prtref, temp_dir};
 
 fn csv(path: &std::path::Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(path)
@@ -30,8 +16,8 @@ fn csv(path: &std::path::Path) -> Vec<Vec<String>> {
 
 #[test]
 fn quick_report_writes_tables_plots_and_sane_numbers() {
-    let out = tmp("quick");
-    let cache = tmp("cache");
+    let out = temp_dir("quick");
+    let cache = temp_dir("cache");
     let (code, stdout, stderr) = prtref(&[
         "report",
         "models/boxes.toml",
@@ -99,7 +85,7 @@ fn bad_report_arguments() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("no/such/scene.toml"), "{err}");
     // A scene with nothing shadowed has nothing to report on.
-    let d = tmp("noshadow");
+    let d = temp_dir("noshadow");
     std::fs::create_dir_all(&d).unwrap();
     let scene = d.join("s.toml");
     std::fs::write(

@@ -1,22 +1,9 @@
 //! The `prtref sh` commands end to end: output format, exit codes (2 for usage, 1 for failures),
 //! and messages that name what failed.
 
-use std::process::Command;
+mod common;
 
-fn prtref(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_prtref")).args(args).output().expect("run prtref");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
-
-fn tmpdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("prtref-test-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{prtref, temp_dir};
 
 #[test]
 fn basis_at_the_pole() {
@@ -33,7 +20,7 @@ fn basis_at_the_pole() {
 
 #[test]
 fn basis_from_csv() {
-    let d = tmpdir("dirs");
+    let d = temp_dir("dirs");
     let f = d.join("dirs.csv");
     std::fs::write(&f, "x,y,z\n1,0,0\n0,2,0\n").unwrap();
     let (code, out, err) = prtref(&["sh", "basis", "--bands", "2", "--dirs", f.to_str().unwrap()]);
@@ -95,7 +82,7 @@ fn project_closed_form_and_monte_carlo() {
 
 #[test]
 fn environment_map_light() {
-    let d = tmpdir("env");
+    let d = temp_dir("env");
     let f = d.join("const.png");
     image::RgbImage::from_pixel(16, 8, image::Rgb([255, 255, 255])).save(&f).unwrap();
     let (code, out, err) = prtref(&["sh", "project", "--light", &format!("env:{}", f.display()), "--bands", "2"]);

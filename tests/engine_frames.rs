@@ -3,28 +3,22 @@
 //! shared meshes are found (PRTREF_MODEL_PATH, else ../shared/models; skipped otherwise);
 //! `prtref precompute --raster spec` writes the same `.prt` bytes as the fast engine.
 
+mod common;
+
+use common::{prtref_with, temp_dir};
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("prtref-engines-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn prtref(args: &[&str], models: Option<&Path>) -> String {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_prtref"));
-    cmd.args(args);
-    if let Some(m) = models {
-        cmd.env("PRTREF_MODEL_PATH", m);
-    }
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "prtref {args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
+/// Runs `prtref ARGS` (with PRTREF_MODEL_PATH = `models`), which must succeed; its stdout.
+fn run(args: &[&str], models: Option<&Path>) -> String {
+    let env: Vec<(&str, &Path)> = models.map(|m| ("PRTREF_MODEL_PATH", m)).into_iter().collect();
+    let (code, out, err) = prtref_with(args, &env);
+    assert_eq!(code, 0, "prtref {args:?}: {err}");
+    out
 }
 
 /// Renders `scene` at `size` with each engine (the transfer precomputed once, by the first)
@@ -35,7 +29,7 @@ fn same_frames(scene: &Path, size: &str, dir: &Path, models: Option<&Path>) {
         .iter()
         .map(|engine| {
             let (png, exr) = (dir.join(format!("{engine}.png")), dir.join(format!("{engine}.exr")));
-            let json = prtref(
+            let json = run(
                 &[
                     "render",
                     scene.to_str().unwrap(),
@@ -65,7 +59,7 @@ fn same_frames(scene: &Path, size: &str, dir: &Path, models: Option<&Path>) {
 #[test]
 fn demo_and_bookshelf_frames_are_the_same_bytes_from_both_engines() {
     for (name, size) in [("demo", "320x180"), ("bookshelf", "160x160")] {
-        same_frames(&root().join(format!("models/{name}.toml")), size, &tmp(name), None);
+        same_frames(&root().join(format!("models/{name}.toml")), size, &temp_dir(name), None);
     }
 }
 
@@ -87,7 +81,7 @@ fn scanned_mesh_frames_are_the_same_bytes_from_both_engines() {
             None => format!("[precompute]\nsamples = 256\n\n{text}"),
         };
         assert!(text.contains("samples = 256") && !text.contains("\"shadowed\""), "{name}: scene not derived");
-        let dir = tmp(name);
+        let dir = temp_dir(name);
         let scene = dir.join(format!("{name}.toml"));
         std::fs::write(&scene, text).unwrap();
         same_frames(&scene, "320x180", &dir, Some(&models));
@@ -98,10 +92,10 @@ fn scanned_mesh_frames_are_the_same_bytes_from_both_engines() {
 #[test]
 fn precompute_through_the_spec_engine_gives_the_same_transfer_bytes() {
     let scene = root().join("models/boxes.toml");
-    let dir = tmp("precompute");
+    let dir = temp_dir("precompute");
     let read = |engine: &str| {
         let out = dir.join(engine);
-        prtref(
+        run(
             &["precompute", scene.to_str().unwrap(), "--raster", engine, "--quiet", "--out", out.to_str().unwrap()],
             None,
         );

@@ -4,26 +4,15 @@
 //!     PRTREF_BLESS=1 cargo test --release --test golden
 //! and review the new PNGs before committing them.
 
+mod common;
+
 use glam::{DMat4, DVec3};
 use prtref::io::FramebufferImages;
 use prtref::raster::texture::{Filter, Sampler, Texture};
 use prtref::raster::*;
 
 fn check(name: &str, fb: &Framebuffer) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(format!("{name}.png"));
-    if std::env::var_os("PRTREF_BLESS").is_some() {
-        fb.save_png(&path).unwrap();
-        return;
-    }
-    let want = image::open(&path)
-        .unwrap_or_else(|e| {
-            panic!("{}: {e} (create it with PRTREF_BLESS=1 cargo test --release --test golden)", path.display())
-        })
-        .to_rgba8();
-    let got = fb.to_image();
-    assert_eq!((got.width(), got.height()), (want.width(), want.height()), "{name}: size");
-    let bad = got.pixels().zip(want.pixels()).filter(|(a, b)| a != b).count();
-    assert_eq!(bad, 0, "{name}: {bad} pixels differ from {}", path.display());
+    common::golden(name, &fb.to_image());
 }
 
 /// Position + colour/uv, transformed by one matrix.

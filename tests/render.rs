@@ -1,6 +1,10 @@
 //! The hybrid renderer: the frame plan leaves out what a scene does not need, frames are the
 //! same bytes for 1 and 2 threads, a golden image, and the `render` command.
 
+mod common;
+
+use common::temp_dir;
+
 use prtref::io::FramebufferImages;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,12 +15,6 @@ use prtref::scene::{Scene, SceneFile};
 fn scene(text: &str) -> Scene {
     let file: SceneFile = toml::from_str(text).unwrap();
     Scene::from_file(file, Path::new("test.toml"), Path::new(".")).unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("prtref-render-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 const BOX_SCENE: &str = r#"
@@ -114,13 +112,13 @@ fn render_box(threads: usize, cache: &Path) -> Vec<u8> {
 
 #[test]
 fn frames_are_identical_for_1_and_2_threads_and_match_the_golden_image() {
-    let cache = tmp("cache");
+    let cache = temp_dir("cache");
     let a = render_box(1, &cache);
     // The second run loads the cache written by the first.
     assert!(cache.join("cube.prt").exists() && cache.join("ball.prt").exists() && !cache.join("floor.prt").exists());
     let b = render_box(2, &cache);
     assert!(a == b, "1 and 2 threads differ");
-    let c = render_box(2, &tmp("cache2"));
+    let c = render_box(2, &temp_dir("cache2"));
     assert!(a == c, "a fresh precompute differs from the cached one");
 
     let (w, h) = (96usize, 64usize);
@@ -131,14 +129,7 @@ fn frames_are_identical_for_1_and_2_threads_and_match_the_golden_image() {
             img.put_pixel(x as u32, (h - 1 - y) as u32, image::Rgba([a[i], a[i + 1], a[i + 2], a[i + 3]]));
         }
     }
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/render_box.png");
-    if std::env::var_os("PRTREF_BLESS").is_some() {
-        prtref::io::write_png_atomic(&img, &path).unwrap();
-        return;
-    }
-    let want = image::open(&path).expect("tests/golden/render_box.png (PRTREF_BLESS=1 to create)").to_rgba8();
-    let bad = img.pixels().zip(want.pixels()).filter(|(p, q)| p != q).count();
-    assert_eq!(bad, 0, "{bad} pixels differ from {}", path.display());
+    common::golden("render_box", &img);
 }
 
 #[test]
@@ -146,7 +137,7 @@ fn reused_targets_give_the_frames_of_fresh_ones() {
     // An animation loop keeps one shadow map and one image between frames; each frame must be
     // the bytes a fresh render of that frame gives (the light moves, so stale depth would show).
     let s = scene(BOX_SCENE);
-    let (transfer, _) = render::load_or_precompute(&s, &tmp("reuse")).unwrap();
+    let (transfer, _) = render::load_or_precompute(&s, &temp_dir("reuse")).unwrap();
     let r = Renderer::new(&s, &transfer, 96, 64).unwrap();
     let mut targets = render::frame::FrameTargets::default();
     for f in [0, 5, 1, 9] {
@@ -159,7 +150,7 @@ fn reused_targets_give_the_frames_of_fresh_ones() {
 
 /// A fresh folder holding the box scene as `box.toml`: (folder, scene file).
 fn box_scene_file(name: &str) -> (PathBuf, PathBuf) {
-    let d = tmp(name);
+    let d = temp_dir(name);
     let f = d.join("box.toml");
     std::fs::write(&f, BOX_SCENE).unwrap();
     (d, f)
@@ -245,7 +236,7 @@ fn isa_environment_variable() {
 fn comparison_modes_leave_out_their_stages() {
     use prtref::render::frame::Mode;
     let s = scene(BOX_SCENE);
-    let (transfer, _) = render::load_or_precompute(&s, &tmp("modes")).unwrap();
+    let (transfer, _) = render::load_or_precompute(&s, &temp_dir("modes")).unwrap();
     let r = Renderer::new(&s, &transfer, 96, 64).unwrap();
     let (hybrid, th) = r.render_mode(0, Mode::Hybrid);
     assert!(th.shadow_ms.is_some());
@@ -269,7 +260,7 @@ fn comparison_modes_leave_out_their_stages() {
 
 #[test]
 fn demo_and_figures_commands() {
-    let d = tmp("demo");
+    let d = temp_dir("demo");
     let bin = env!("CARGO_BIN_EXE_prtref");
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let out = Command::new(bin)
@@ -295,19 +286,9 @@ fn golden_bookshelf_and_demo() {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     for (name, w, h) in [("bookshelf", 64usize, 64usize), ("demo", 128, 72)] {
         let s = Scene::load(&models.join(format!("{name}.toml"))).unwrap();
-        let (transfer, _) = render::load_or_precompute(&s, &tmp(&format!("golden-{name}"))).unwrap();
+        let (transfer, _) = render::load_or_precompute(&s, &temp_dir(&format!("golden-{name}"))).unwrap();
         let fb = Renderer::new(&s, &transfer, w, h).unwrap().render(0).0;
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/golden/render_{name}.png"));
-        if std::env::var_os("PRTREF_BLESS").is_some() {
-            fb.save_png(&path).unwrap();
-            continue;
-        }
-        let want = image::open(&path)
-            .unwrap_or_else(|e| panic!("{}: {e} (PRTREF_BLESS=1 creates it)", path.display()))
-            .to_rgba8();
-        let got = fb.to_image();
-        let bad = got.pixels().zip(want.pixels()).filter(|(p, q)| p != q).count();
-        assert_eq!(bad, 0, "{name}: {bad} pixels differ from {}", path.display());
+        common::golden(&format!("render_{name}"), &fb.to_image());
     }
 }
 
@@ -324,7 +305,7 @@ fn instruction_sets_give_identical_frames() {
     }
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let s = Scene::load(&models.join("demo.toml")).unwrap();
-    let (transfer, _) = render::load_or_precompute(&s, &tmp("isa-demo")).unwrap();
+    let (transfer, _) = render::load_or_precompute(&s, &temp_dir("isa-demo")).unwrap();
     let r = Renderer::new(&s, &transfer, 320, 180).unwrap();
     let frame = |isa: Isa| {
         isa.with(|| {
@@ -340,7 +321,7 @@ fn instruction_sets_give_identical_frames() {
 
 #[test]
 fn environment_lights_add_to_the_light_sh() {
-    let d = tmp("env");
+    let d = temp_dir("env");
     image::RgbImage::from_pixel(8, 4, image::Rgb([128, 128, 128])).save(d.join("grey.png")).unwrap();
     let with_env = format!(
         "{BOX_SCENE}\n[[environment]]\nkind = \"sky\"\na = 0.1\nb = 0.3\n\n[[environment]]\nkind = \"area\"\ndirection = [-1, 0.5, 0]\nsolid_angle = 0.2\nradiance = 2.0\n\n[[environment]]\nkind = \"envmap\"\npath = \"grey.png\"\nscale = 0.5\n"
@@ -349,7 +330,7 @@ fn environment_lights_add_to_the_light_sh() {
     let s = Scene::from_file(file, &d.join("s.toml"), &d).unwrap();
     assert_eq!(s.environment.len(), 3);
     let plain = scene(BOX_SCENE);
-    let cache = tmp("env-cache");
+    let cache = temp_dir("env-cache");
     let mean = |sc: &Scene| {
         let (t, _) = render::load_or_precompute(sc, &cache).unwrap();
         let fb = Renderer::new(sc, &t, 48, 32).unwrap().render(0).0;
@@ -371,7 +352,7 @@ fn environment_lights_add_to_the_light_sh() {
 fn exported_bundle_re_renders_to_the_same_bytes() {
     use sha2::Digest;
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    let d = tmp("bundle");
+    let d = temp_dir("bundle");
     let out = d.join("b");
     let bin = env!("CARGO_BIN_EXE_prtref");
     let o = Command::new(bin)

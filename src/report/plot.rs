@@ -8,7 +8,7 @@
 
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, StrokeDash, Transform};
 
-use crate::figures::draw_text;
+use crate::text::draw_text;
 
 pub struct Series {
     pub name: String,

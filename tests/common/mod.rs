@@ -1,9 +1,59 @@
-//! Shared helpers for the rasterizer tests: shaders that take window coordinates directly.
+//! The tests' shared helpers: a fresh temporary folder, the `prtref` binary, bless-or-compare
+//! of golden images, one test RNG, and the rasterizer tests' shaders (window coordinates in,
+//! attributes out) and engine loop.
 #![allow(dead_code)]
 
 pub mod prt;
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
 use prtref::raster::*;
+
+/// A fresh, empty folder for one test: named by the test binary's process and `name`, so that
+/// test binaries running at once never share one.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("prtref-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs the `prtref` binary with `args`: (exit code, stdout, stderr).
+pub fn prtref(args: &[&str]) -> (i32, String, String) {
+    prtref_with(args, &[])
+}
+
+/// `prtref` with environment variables set.
+pub fn prtref_with(args: &[&str], env: &[(&str, &Path)]) -> (i32, String, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_prtref"));
+    cmd.args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let o = cmd.output().expect("run prtref");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
+}
+
+/// Compares `img` with tests/golden/NAME.png byte for byte; with PRTREF_BLESS set, writes it
+/// there instead (review the new image before committing it).
+pub fn golden(name: &str, img: &image::RgbaImage) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(format!("{name}.png"));
+    if std::env::var_os("PRTREF_BLESS").is_some() {
+        prtref::io::write_png_atomic(img, &path).unwrap();
+        return;
+    }
+    let want = image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (PRTREF_BLESS=1 cargo test --release creates it)", path.display()))
+        .to_rgba8();
+    assert_eq!((img.width(), img.height()), (want.width(), want.height()), "{name}: size");
+    let bad = img.pixels().zip(want.pixels()).filter(|(a, b)| a != b).count();
+    assert_eq!(bad, 0, "{name}: {bad} pixels differ from {}", path.display());
+}
 
 /// Vertex = (window x, window y, window z in [0, 1], attribute); clip = NDC with w = 1.
 pub struct WinVs {
