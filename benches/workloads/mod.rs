@@ -6,7 +6,7 @@
 #![allow(dead_code)] // each user takes what it needs
 
 use prtref::math::{max_sel, min_sel, powi_f32};
-use prtref::raster::lanes::F4;
+use prtref::raster::lanes::F32x4;
 use prtref::raster::texture::{Filter, Sampler, Texture};
 use prtref::raster::*;
 
@@ -66,18 +66,18 @@ impl FragmentShader<4> for PhongFs<'_> {
         let c = Self::light(v[0], v[1], lit);
         Some([c, c, c, 1.0])
     }
-    /// `light` for the four lanes in `F4` lanes (each line is `light`'s line for every lane,
+    /// `light` for the four lanes in `F32x4` lanes (each line is `light`'s line for every lane,
     /// so the same bits: `tests/bench_workloads.rs` renders both ways and compares).
     #[inline(always)]
     fn shade_quad(&self, q: &Quad<4>, alive: [bool; 4]) -> [Option<[f32; 4]>; 4] {
         let v = [q.varying(0), q.varying(1), q.varying(2)];
-        let lit = F4::new(self.shadow.shadow_proj4(&self.sampler, [v[0], v[1], v[2], [1.0; 4]], alive));
-        let (nx, ny) = (F4::new(v[0]) * 2.0 - 1.0, F4::new(v[1]) * 2.0 - 1.0);
-        let nz = (1.0 - (nx * nx + ny * ny).min(F4::splat(1.0))).sqrt();
+        let lit = F32x4::new(self.shadow.shadow_proj4(&self.sampler, [v[0], v[1], v[2], [1.0; 4]], alive));
+        let (nx, ny) = (F32x4::new(v[0]) * 2.0 - 1.0, F32x4::new(v[1]) * 2.0 - 1.0);
+        let nz = (1.0 - (nx * nx + ny * ny).min(F32x4::splat(1.0))).sqrt();
         let l = [0.3f32, 0.5, 0.81];
-        let ndl = (nx * l[0] + ny * l[1] + nz * l[2]).max(F4::splat(0.0));
+        let ndl = (nx * l[0] + ny * l[1] + nz * l[2]).max(F32x4::splat(0.0));
         let rz = 2.0 * ndl * nz - l[2];
-        let spec = rz.max(F4::splat(0.0)).powi(64);
+        let spec = rz.max(F32x4::splat(0.0)).powi(64);
         let c = ((0.6 + 0.4 * lit) * (0.8 * ndl + spec)).to_array();
         let lane = |i: usize| Some([c[i], c[i], c[i], 1.0]);
         [lane(0), lane(1), lane(2), lane(3)]

@@ -45,14 +45,14 @@ pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> DMat4 {
     )
 }
 
-/// GLSL's min(x, y) as a select: x < y ? x : y (`raster::lanes::F4::min` per lane; for a NaN
+/// GLSL's min(x, y) as a select: x < y ? x : y (`raster::lanes::F32x4::min` per lane; for a NaN
 /// operand it gives y, and for ±0 the second, on every machine — f32::min does neither).
 #[inline(always)]
 pub fn min_sel(x: f32, y: f32) -> f32 {
     if x < y { x } else { y }
 }
 
-/// GLSL's max(x, y) as a select: x > y ? x : y (`raster::lanes::F4::max` per lane).
+/// GLSL's max(x, y) as a select: x > y ? x : y (`raster::lanes::F32x4::max` per lane).
 #[inline(always)]
 pub fn max_sel(x: f32, y: f32) -> f32 {
     if x > y { x } else { y }

@@ -49,9 +49,9 @@ pub fn outcode(p: &[f64; 4]) -> u8 {
 /// input (non-finite positions never get here: assembly drops them first).
 #[inline(always)]
 pub fn outcode_f32(p: &[f32; 4]) -> u8 {
-    use super::lanes::F4;
-    let (v, w) = (F4::new(*p), F4::splat(p[3]));
-    let zero = F4::splat(0.0);
+    use super::lanes::F32x4;
+    let (v, w) = (F32x4::new(*p), F32x4::splat(p[3]));
+    let zero = F32x4::splat(0.0);
     // Bits 0–2: x, y, z below −w; the fourth lane (w ± w) is masked off.
     let (low, high) = ((w + v).lt(zero).bits() & 7, (w - v).lt(zero).bits() & 7);
     // Plane 2i is x_i ≥ −w, plane 2i + 1 is x_i ≤ w: the three bits spread to even places.

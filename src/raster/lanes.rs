@@ -20,25 +20,25 @@ use std::arch::x86_64::*;
 
 /// Four f32 lanes.
 #[derive(Clone, Copy)]
-pub struct F4(
+pub struct F32x4(
     #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))] __m128,
     #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))] [f32; 4],
 );
 
 /// Four lane conditions (the result of a comparison).
 #[derive(Clone, Copy)]
-pub struct M4(
+pub struct Mask4(
     #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))] __m128,
     #[cfg(any(not(target_arch = "x86_64"), feature = "portable-lanes"))] [bool; 4],
 );
 
-impl std::fmt::Debug for F4 {
+impl std::fmt::Debug for F32x4 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         self.to_array().fmt(f)
     }
 }
 
-impl std::fmt::Debug for M4 {
+impl std::fmt::Debug for Mask4 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let b = self.bits();
         [b & 1 != 0, b & 2 != 0, b & 4 != 0, b & 8 != 0].fmt(f)
@@ -52,15 +52,15 @@ mod imp {
     use super::*;
 
     #[inline(always)]
-    pub fn new(a: [f32; 4]) -> F4 {
-        unsafe { F4(_mm_loadu_ps(a.as_ptr())) }
+    pub fn new(a: [f32; 4]) -> F32x4 {
+        unsafe { F32x4(_mm_loadu_ps(a.as_ptr())) }
     }
     #[inline(always)]
-    pub fn splat(x: f32) -> F4 {
-        unsafe { F4(_mm_set1_ps(x)) }
+    pub fn splat(x: f32) -> F32x4 {
+        unsafe { F32x4(_mm_set1_ps(x)) }
     }
     #[inline(always)]
-    pub fn to_array(v: F4) -> [f32; 4] {
+    pub fn to_array(v: F32x4) -> [f32; 4] {
         let mut a = [0f32; 4];
         unsafe { _mm_storeu_ps(a.as_mut_ptr(), v.0) };
         a
@@ -68,8 +68,8 @@ mod imp {
     macro_rules! bin {
         ($name:ident, $intr:ident) => {
             #[inline(always)]
-            pub fn $name(a: F4, b: F4) -> F4 {
-                unsafe { F4($intr(a.0, b.0)) }
+            pub fn $name(a: F32x4, b: F32x4) -> F32x4 {
+                unsafe { F32x4($intr(a.0, b.0)) }
             }
         };
     }
@@ -80,19 +80,19 @@ mod imp {
     bin!(min, _mm_min_ps);
     bin!(max, _mm_max_ps);
     #[inline(always)]
-    pub fn sqrt(a: F4) -> F4 {
-        unsafe { F4(_mm_sqrt_ps(a.0)) }
+    pub fn sqrt(a: F32x4) -> F32x4 {
+        unsafe { F32x4(_mm_sqrt_ps(a.0)) }
     }
     /// The sign bit flipped, as scalar negation does.
     #[inline(always)]
-    pub fn neg(a: F4) -> F4 {
-        unsafe { F4(_mm_xor_ps(a.0, _mm_set1_ps(-0.0))) }
+    pub fn neg(a: F32x4) -> F32x4 {
+        unsafe { F32x4(_mm_xor_ps(a.0, _mm_set1_ps(-0.0))) }
     }
     macro_rules! cmp {
         ($name:ident, $intr:ident) => {
             #[inline(always)]
-            pub fn $name(a: F4, b: F4) -> M4 {
-                unsafe { M4($intr(a.0, b.0)) }
+            pub fn $name(a: F32x4, b: F32x4) -> Mask4 {
+                unsafe { Mask4($intr(a.0, b.0)) }
             }
         };
     }
@@ -101,36 +101,36 @@ mod imp {
     cmp!(gt, _mm_cmpgt_ps);
     cmp!(eq, _mm_cmpeq_ps);
     #[inline(always)]
-    pub fn and(a: M4, b: M4) -> M4 {
-        unsafe { M4(_mm_and_ps(a.0, b.0)) }
+    pub fn and(a: Mask4, b: Mask4) -> Mask4 {
+        unsafe { Mask4(_mm_and_ps(a.0, b.0)) }
     }
     #[inline(always)]
-    pub fn or(a: M4, b: M4) -> M4 {
-        unsafe { M4(_mm_or_ps(a.0, b.0)) }
+    pub fn or(a: Mask4, b: Mask4) -> Mask4 {
+        unsafe { Mask4(_mm_or_ps(a.0, b.0)) }
     }
     #[inline(always)]
-    pub fn from_bits(bits: u32) -> M4 {
+    pub fn from_bits(bits: u32) -> Mask4 {
         // Lane l: all ones where bit l is set (bits & (1 << l) == 1 << l), without branches.
         unsafe {
             let lane_bit = _mm_setr_epi32(1, 2, 4, 8);
             let m = _mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(bits as i32), lane_bit), lane_bit);
-            M4(_mm_castsi128_ps(m))
+            Mask4(_mm_castsi128_ps(m))
         }
     }
     #[inline(always)]
-    pub fn bits(m: M4) -> u32 {
+    pub fn bits(m: Mask4) -> u32 {
         unsafe { _mm_movemask_ps(m.0) as u32 }
     }
     #[inline(always)]
-    pub fn select(m: M4, a: F4, b: F4) -> F4 {
-        unsafe { F4(_mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0))) }
+    pub fn select(m: Mask4, a: F32x4, b: F32x4) -> F32x4 {
+        unsafe { F32x4(_mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0))) }
     }
     /// The register as it is, through an empty `asm!` (no instruction).
     #[inline(always)]
-    pub fn opaque(a: F4) -> F4 {
+    pub fn opaque(a: F32x4) -> F32x4 {
         let mut v = a.0;
         unsafe { std::arch::asm!("/* {0} */", inout(xmm_reg) v, options(pure, nomem, nostack, preserves_flags)) };
-        F4(v)
+        F32x4(v)
     }
 }
 
@@ -139,86 +139,86 @@ mod imp {
     use super::*;
 
     #[inline(always)]
-    fn map(a: F4, b: F4, f: impl Fn(f32, f32) -> f32) -> F4 {
-        F4([f(a.0[0], b.0[0]), f(a.0[1], b.0[1]), f(a.0[2], b.0[2]), f(a.0[3], b.0[3])])
+    fn map(a: F32x4, b: F32x4, f: impl Fn(f32, f32) -> f32) -> F32x4 {
+        F32x4([f(a.0[0], b.0[0]), f(a.0[1], b.0[1]), f(a.0[2], b.0[2]), f(a.0[3], b.0[3])])
     }
     #[inline(always)]
-    fn test(a: F4, b: F4, f: impl Fn(f32, f32) -> bool) -> M4 {
-        M4([f(a.0[0], b.0[0]), f(a.0[1], b.0[1]), f(a.0[2], b.0[2]), f(a.0[3], b.0[3])])
+    fn test(a: F32x4, b: F32x4, f: impl Fn(f32, f32) -> bool) -> Mask4 {
+        Mask4([f(a.0[0], b.0[0]), f(a.0[1], b.0[1]), f(a.0[2], b.0[2]), f(a.0[3], b.0[3])])
     }
     #[inline(always)]
-    pub fn new(a: [f32; 4]) -> F4 {
-        F4(a)
+    pub fn new(a: [f32; 4]) -> F32x4 {
+        F32x4(a)
     }
     #[inline(always)]
-    pub fn splat(x: f32) -> F4 {
-        F4([x; 4])
+    pub fn splat(x: f32) -> F32x4 {
+        F32x4([x; 4])
     }
     #[inline(always)]
-    pub fn to_array(v: F4) -> [f32; 4] {
+    pub fn to_array(v: F32x4) -> [f32; 4] {
         v.0
     }
     // The same operation table as the SSE2 form's, each the scalar operation per lane.
     macro_rules! per_lane {
         ($name:ident, $via:ident, $f:expr, $out:ty) => {
             #[inline(always)]
-            pub fn $name(a: F4, b: F4) -> $out {
+            pub fn $name(a: F32x4, b: F32x4) -> $out {
                 $via(a, b, $f)
             }
         };
     }
-    per_lane!(add, map, |x, y| x + y, F4);
-    per_lane!(sub, map, |x, y| x - y, F4);
-    per_lane!(mul, map, |x, y| x * y, F4);
-    per_lane!(div, map, |x, y| x / y, F4);
-    per_lane!(min, map, crate::math::min_sel, F4);
-    per_lane!(max, map, crate::math::max_sel, F4);
-    per_lane!(lt, test, |x, y| x < y, M4);
-    per_lane!(le, test, |x, y| x <= y, M4);
-    per_lane!(gt, test, |x, y| x > y, M4);
-    per_lane!(eq, test, |x, y| x == y, M4);
+    per_lane!(add, map, |x, y| x + y, F32x4);
+    per_lane!(sub, map, |x, y| x - y, F32x4);
+    per_lane!(mul, map, |x, y| x * y, F32x4);
+    per_lane!(div, map, |x, y| x / y, F32x4);
+    per_lane!(min, map, crate::math::min_sel, F32x4);
+    per_lane!(max, map, crate::math::max_sel, F32x4);
+    per_lane!(lt, test, |x, y| x < y, Mask4);
+    per_lane!(le, test, |x, y| x <= y, Mask4);
+    per_lane!(gt, test, |x, y| x > y, Mask4);
+    per_lane!(eq, test, |x, y| x == y, Mask4);
     #[inline(always)]
-    pub fn sqrt(a: F4) -> F4 {
-        F4([a.0[0].sqrt(), a.0[1].sqrt(), a.0[2].sqrt(), a.0[3].sqrt()])
+    pub fn sqrt(a: F32x4) -> F32x4 {
+        F32x4([a.0[0].sqrt(), a.0[1].sqrt(), a.0[2].sqrt(), a.0[3].sqrt()])
     }
     #[inline(always)]
-    pub fn neg(a: F4) -> F4 {
-        F4([-a.0[0], -a.0[1], -a.0[2], -a.0[3]])
+    pub fn neg(a: F32x4) -> F32x4 {
+        F32x4([-a.0[0], -a.0[1], -a.0[2], -a.0[3]])
     }
     #[inline(always)]
-    pub fn and(a: M4, b: M4) -> M4 {
-        M4([a.0[0] && b.0[0], a.0[1] && b.0[1], a.0[2] && b.0[2], a.0[3] && b.0[3]])
+    pub fn and(a: Mask4, b: Mask4) -> Mask4 {
+        Mask4([a.0[0] && b.0[0], a.0[1] && b.0[1], a.0[2] && b.0[2], a.0[3] && b.0[3]])
     }
     #[inline(always)]
-    pub fn or(a: M4, b: M4) -> M4 {
-        M4([a.0[0] || b.0[0], a.0[1] || b.0[1], a.0[2] || b.0[2], a.0[3] || b.0[3]])
+    pub fn or(a: Mask4, b: Mask4) -> Mask4 {
+        Mask4([a.0[0] || b.0[0], a.0[1] || b.0[1], a.0[2] || b.0[2], a.0[3] || b.0[3]])
     }
     #[inline(always)]
-    pub fn from_bits(bits: u32) -> M4 {
-        M4([bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0])
+    pub fn from_bits(bits: u32) -> Mask4 {
+        Mask4([bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0])
     }
     #[inline(always)]
-    pub fn bits(m: M4) -> u32 {
+    pub fn bits(m: Mask4) -> u32 {
         (m.0[0] as u32) | (m.0[1] as u32) << 1 | (m.0[2] as u32) << 2 | (m.0[3] as u32) << 3
     }
     #[inline(always)]
-    pub fn select(m: M4, a: F4, b: F4) -> F4 {
+    pub fn select(m: Mask4, a: F32x4, b: F32x4) -> F32x4 {
         let p = |l: usize| if m.0[l] { a.0[l] } else { b.0[l] };
-        F4([p(0), p(1), p(2), p(3)])
+        F32x4([p(0), p(1), p(2), p(3)])
     }
     #[inline(always)]
-    pub fn opaque(a: F4) -> F4 {
+    pub fn opaque(a: F32x4) -> F32x4 {
         a
     }
 }
 
-impl F4 {
+impl F32x4 {
     #[inline(always)]
-    pub fn new(lanes: [f32; 4]) -> F4 {
+    pub fn new(lanes: [f32; 4]) -> F32x4 {
         imp::new(lanes)
     }
     #[inline(always)]
-    pub fn splat(x: f32) -> F4 {
+    pub fn splat(x: f32) -> F32x4 {
         imp::splat(x)
     }
     #[inline(always)]
@@ -233,44 +233,44 @@ impl F4 {
     /// lanes passed through `opaque` before the blend are not a load to the back end, and the
     /// blend is stored whole. (On x86-64 an empty `asm!` on the register; no instruction.)
     #[inline(always)]
-    pub fn opaque(self) -> F4 {
+    pub fn opaque(self) -> F32x4 {
         imp::opaque(self)
     }
     /// Per lane √x (IEEE, correctly rounded).
     #[inline(always)]
-    pub fn sqrt(self) -> F4 {
+    pub fn sqrt(self) -> F32x4 {
         imp::sqrt(self)
     }
     /// Per lane self < other ? self : other (`math::min_sel`).
     #[inline(always)]
-    pub fn min(self, other: F4) -> F4 {
+    pub fn min(self, other: F32x4) -> F32x4 {
         imp::min(self, other)
     }
     /// Per lane self > other ? self : other (`math::max_sel`).
     #[inline(always)]
-    pub fn max(self, other: F4) -> F4 {
+    pub fn max(self, other: F32x4) -> F32x4 {
         imp::max(self, other)
     }
     #[inline(always)]
-    pub fn lt(self, other: F4) -> M4 {
+    pub fn lt(self, other: F32x4) -> Mask4 {
         imp::lt(self, other)
     }
     #[inline(always)]
-    pub fn le(self, other: F4) -> M4 {
+    pub fn le(self, other: F32x4) -> Mask4 {
         imp::le(self, other)
     }
     #[inline(always)]
-    pub fn gt(self, other: F4) -> M4 {
+    pub fn gt(self, other: F32x4) -> Mask4 {
         imp::gt(self, other)
     }
     #[inline(always)]
-    pub fn eq(self, other: F4) -> M4 {
+    pub fn eq(self, other: F32x4) -> Mask4 {
         imp::eq(self, other)
     }
     /// Per lane x^n by repeated squaring: `math::powi_f32`'s products in its order.
     #[inline(always)]
-    pub fn powi(self, n: u32) -> F4 {
-        let (mut base, mut e, mut acc) = (self, n, F4::splat(1.0));
+    pub fn powi(self, n: u32) -> F32x4 {
+        let (mut base, mut e, mut acc) = (self, n, F32x4::splat(1.0));
         while e > 0 {
             if e & 1 == 1 {
                 acc = acc * base;
@@ -282,10 +282,10 @@ impl F4 {
     }
 }
 
-impl M4 {
+impl Mask4 {
     /// Lane l is bit l.
     #[inline(always)]
-    pub fn from_bits(bits: u32) -> M4 {
+    pub fn from_bits(bits: u32) -> Mask4 {
         imp::from_bits(bits)
     }
     #[inline(always)]
@@ -298,32 +298,32 @@ impl M4 {
     }
     /// Per lane: `a` where the condition holds, else `b`.
     #[inline(always)]
-    pub fn select(self, a: F4, b: F4) -> F4 {
+    pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
         imp::select(self, a, b)
     }
 }
 
 macro_rules! op {
     ($tr:ident, $f:ident, $imp:path) => {
-        impl $tr for F4 {
-            type Output = F4;
+        impl $tr for F32x4 {
+            type Output = F32x4;
             #[inline(always)]
-            fn $f(self, b: F4) -> F4 {
+            fn $f(self, b: F32x4) -> F32x4 {
                 $imp(self, b)
             }
         }
-        impl $tr<f32> for F4 {
-            type Output = F4;
+        impl $tr<f32> for F32x4 {
+            type Output = F32x4;
             #[inline(always)]
-            fn $f(self, b: f32) -> F4 {
-                $imp(self, F4::splat(b))
+            fn $f(self, b: f32) -> F32x4 {
+                $imp(self, F32x4::splat(b))
             }
         }
-        impl $tr<F4> for f32 {
-            type Output = F4;
+        impl $tr<F32x4> for f32 {
+            type Output = F32x4;
             #[inline(always)]
-            fn $f(self, b: F4) -> F4 {
-                $imp(F4::splat(self), b)
+            fn $f(self, b: F32x4) -> F32x4 {
+                $imp(F32x4::splat(self), b)
             }
         }
     };
@@ -333,27 +333,27 @@ op!(Sub, sub, imp::sub);
 op!(Mul, mul, imp::mul);
 op!(Div, div, imp::div);
 
-impl Neg for F4 {
-    type Output = F4;
+impl Neg for F32x4 {
+    type Output = F32x4;
     /// −x per lane (the sign flipped, as scalar negation; 0 − x differs at x = +0).
     #[inline(always)]
-    fn neg(self) -> F4 {
+    fn neg(self) -> F32x4 {
         imp::neg(self)
     }
 }
 
-impl BitAnd for M4 {
-    type Output = M4;
+impl BitAnd for Mask4 {
+    type Output = Mask4;
     #[inline(always)]
-    fn bitand(self, b: M4) -> M4 {
+    fn bitand(self, b: Mask4) -> Mask4 {
         imp::and(self, b)
     }
 }
 
-impl BitOr for M4 {
-    type Output = M4;
+impl BitOr for Mask4 {
+    type Output = Mask4;
     #[inline(always)]
-    fn bitor(self, b: M4) -> M4 {
+    fn bitor(self, b: Mask4) -> Mask4 {
         imp::or(self, b)
     }
 }
@@ -377,7 +377,7 @@ mod tests {
                 (seed >> 40) as f32 / 1e6 - 8.0
             }
         };
-        let same = |got: F4, want: [f32; 4], what: &str| {
+        let same = |got: F32x4, want: [f32; 4], what: &str| {
             let g = got.to_array();
             for l in 0..4 {
                 assert!(g[l].to_bits() == want[l].to_bits(), "{what} lane {l}: {} vs {}", g[l], want[l]);
@@ -386,7 +386,7 @@ mod tests {
         for _ in 0..20_000 {
             let a = [rnd(), rnd(), rnd(), rnd()];
             let b = [rnd(), rnd(), rnd(), rnd()];
-            let (x, y) = (F4::new(a), F4::new(b));
+            let (x, y) = (F32x4::new(a), F32x4::new(b));
             let per = |f: &dyn Fn(f32, f32) -> f32| [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])];
             same(x + y, per(&|p, q| p + q), "add");
             same(x - y, per(&|p, q| p - q), "sub");
@@ -409,8 +409,8 @@ mod tests {
             assert_eq!((m | y.gt(x)).bits(), m.bits() | y.gt(x).bits());
         }
         for bits in 0..16 {
-            assert_eq!(M4::from_bits(bits).bits(), bits);
-            assert_eq!(M4::from_bits(bits).any(), bits != 0);
+            assert_eq!(Mask4::from_bits(bits).bits(), bits);
+            assert_eq!(Mask4::from_bits(bits).any(), bits != 0);
         }
     }
 }

@@ -2,7 +2,7 @@
 //! test and write mask, stencil test and operations, face culling, polygon offset, polygon mode
 //! and the colour write mask. Defaults are GL's initial values except where a field says.
 
-use super::lanes::F4;
+use super::lanes::F32x4;
 
 /// glDepthFunc / glStencilFunc comparisons. For depth, `incoming OP stored` passes; for
 /// stencil, `(ref & mask) OP (stored & mask)` passes (GL's order of operands).
@@ -37,7 +37,7 @@ impl CompareFunc {
     /// same answers, NaN and signed zeros included: a > b is b < a and a ≠ b is ¬(a = b)
     /// for every pair of floats).
     #[inline(always)]
-    pub fn test4(self, a: F4, b: F4) -> u32 {
+    pub fn test4(self, a: F32x4, b: F32x4) -> u32 {
         match self {
             CompareFunc::Never => 0,
             CompareFunc::Less => a.lt(b).bits(),
@@ -262,7 +262,7 @@ mod tests {
                     let a: [f32; 4] = chunk.try_into().unwrap();
                     // Lane l compares a[l] with b, b rotated through the lanes.
                     let bs = [0, 1, 2, 3].map(|l| values[(i + l) % values.len()]);
-                    let bits = f.test4(F4::new(a), F4::new(bs));
+                    let bits = f.test4(F32x4::new(a), F32x4::new(bs));
                     for l in 0..4 {
                         assert_eq!(bits >> l & 1 == 1, f.test(a[l], bs[l]), "{f:?} {} vs {}", a[l], bs[l]);
                     }

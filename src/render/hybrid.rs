@@ -11,7 +11,7 @@
 
 use glam::{DMat3, DMat4, DVec3};
 
-use crate::raster::lanes::{F4, M4};
+use crate::raster::lanes::{F32x4, Mask4};
 use crate::raster::texture::{Sampler, Texture};
 use crate::raster::{Fragment, FragmentShader, VertexShader, VsOut};
 
@@ -234,7 +234,7 @@ impl FragmentShader<VARYINGS> for HybridFs<'_> {
 }
 
 impl HybridFs<'_> {
-    /// `fig9` for the four lanes of a quad, in `F4` lanes: per lane the same operations in the
+    /// `fig9` for the four lanes of a quad, in `F32x4` lanes: per lane the same operations in the
     /// same order as `fig9` (so the same bits: `quad_shading_matches_the_scalar_shader`), with
     /// its two branches as selects.
     #[inline(always)]
@@ -245,31 +245,31 @@ impl HybridFs<'_> {
         quad: &crate::raster::Quad<VARYINGS>,
     ) -> [[f32; 4]; 4] {
         let shadow = match lookup {
-            Some(s) => F4::new(s) * 0.4,
-            None => F4::splat(0.4),
+            Some(s) => F32x4::new(s) * 0.4,
+            None => F32x4::splat(0.4),
         };
         let ms = self.material_specular;
         let spec_on = self.calc_specular && ms[0] > 0.1;
-        let lit = M4::from_bits(if spec_on { 0b1111 } else { 0 }) & shadow.eq(F4::splat(0.4));
+        let lit = Mask4::from_bits(if spec_on { 0b1111 } else { 0 }) & shadow.eq(F32x4::splat(0.4));
         // The reflection and the power only where some lane's specular term is used (a matte
         // object or a quad wholly in shadow skips them, and their varyings are not read).
-        let mut p = F4::splat(0.0);
+        let mut p = F32x4::splat(0.0);
         if lit.any() {
             let l = self.light_eye;
             let i = [-l[0], -l[1], -l[2]];
-            let n = [F4::new(quad.varying(9)), F4::new(quad.varying(10)), F4::new(quad.varying(11))];
-            let e = [F4::new(quad.varying(6)), F4::new(quad.varying(7)), F4::new(quad.varying(8))];
+            let n = [F32x4::new(quad.varying(9)), F32x4::new(quad.varying(10)), F32x4::new(quad.varying(11))];
+            let e = [F32x4::new(quad.varying(6)), F32x4::new(quad.varying(7)), F32x4::new(quad.varying(8))];
             // reflect(−L, N) = I − 2·dot(N, I)·N, then normalize
             let d = 2.0 * (n[0] * i[0] + n[1] * i[1] + n[2] * i[2]);
             let r = [i[0] - d * n[0], i[1] - d * n[1], i[2] - d * n[2]];
             let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-            let positive = len.gt(F4::splat(0.0));
+            let positive = len.gt(F32x4::splat(0.0));
             let rn = [
                 positive.select(r[0] / len, r[0]),
                 positive.select(r[1] / len, r[1]),
                 positive.select(r[2] / len, r[2]),
             ];
-            p = (e[0] * rn[0] + e[1] * rn[1] + e[2] * rn[2]).max(F4::splat(0.0)).powi(64);
+            p = (e[0] * rn[0] + e[1] * rn[1] + e[2] * rn[2]).max(F32x4::splat(0.0)).powi(64);
         }
         let ls = self.light_specular;
         let dim = 0.6 + shadow;
@@ -277,16 +277,16 @@ impl HybridFs<'_> {
         // then the lanes go through memory; `diffuse` as a closure stopped being inlined when
         // the triangle loop grew a path for small triangles.)
         #[inline(always)]
-        fn channel(dim: F4, lit: M4, p: F4, ms: f32, ls: f32, diffuse: F4) -> [f32; 4] {
-            (dim * (lit.select(p * ms, F4::splat(0.0)) * ls + diffuse)).to_array()
+        fn channel(dim: F32x4, lit: Mask4, p: F32x4, ms: f32, ls: f32, diffuse: F32x4) -> [f32; 4] {
+            (dim * (lit.select(p * ms, F32x4::splat(0.0)) * ls + diffuse)).to_array()
         }
         // vertexColor × surfaceColor (without a texture the product with 1.0 is left out: it
         // is the vertex colour exactly).
         #[inline(always)]
-        fn diffuse(quad: &crate::raster::Quad<VARYINGS>, surface: &Option<[[f32; 4]; 3]>, k: usize) -> F4 {
+        fn diffuse(quad: &crate::raster::Quad<VARYINGS>, surface: &Option<[[f32; 4]; 3]>, k: usize) -> F32x4 {
             match surface {
-                Some(sc) => F4::new(quad.varying(12 + k)) * F4::new(sc[k]),
-                None => F4::new(quad.varying(12 + k)),
+                Some(sc) => F32x4::new(quad.varying(12 + k)) * F32x4::new(sc[k]),
+                None => F32x4::new(quad.varying(12 + k)),
             }
         }
         // (Plain functions, not closures: the quad loop needs them inlined, and a closure

@@ -10,7 +10,7 @@
 use super::fragment::write_color;
 use super::isa::Isa;
 use super::setup::{MASK_COLUMNS, MASK_ROWS, Plane, PlaneSource, Tri, TriGeom, TriRecord, origin_of, set_flat_planes};
-use crate::raster::lanes::{F4, M4};
+use crate::raster::lanes::{F32x4, Mask4};
 use crate::raster::shader::{FragmentShader, Interpolant, Quad, VaryingMasks};
 use crate::raster::state::RasterState;
 use crate::raster::target::{TILE, TILE_PIXELS, TileMut};
@@ -380,13 +380,13 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
             use crate::raster::state::CompareFunc as F;
             match state.depth_func {
                 F::Never => {}
-                F::Less => rows!(|z: F4, d: F4| z.lt(d)),
-                F::Equal => rows!(|z: F4, d: F4| z.eq(d)),
-                F::LessEqual => rows!(|z: F4, d: F4| z.le(d)),
-                F::Greater => rows!(|z: F4, d: F4| d.lt(z)),
-                F::NotEqual => rows!(|z: F4, d: F4| M4::from_bits(!z.eq(d).bits() & 0xf)),
-                F::GreaterEqual => rows!(|z: F4, d: F4| d.le(z)),
-                F::Always => rows!(|_: F4, _: F4| M4::from_bits(0xf)),
+                F::Less => rows!(|z: F32x4, d: F32x4| z.lt(d)),
+                F::Equal => rows!(|z: F32x4, d: F32x4| z.eq(d)),
+                F::LessEqual => rows!(|z: F32x4, d: F32x4| z.le(d)),
+                F::Greater => rows!(|z: F32x4, d: F32x4| d.lt(z)),
+                F::NotEqual => rows!(|z: F32x4, d: F32x4| Mask4::from_bits(!z.eq(d).bits() & 0xf)),
+                F::GreaterEqual => rows!(|z: F32x4, d: F32x4| d.le(z)),
+                F::Always => rows!(|_: F32x4, _: F32x4| Mask4::from_bits(0xf)),
             }
             return;
         }
@@ -457,7 +457,7 @@ fn raster_triangle_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>
 }
 
 /// The depth-only inner loop: the same values as `depth_at` and `depth_stencil` (the plane is
-/// evaluated as c + dx·rx + dy·ry in that order), four pixels at a time in `F4` lanes.
+/// evaluated as c + dx·rx + dy·ry in that order), four pixels at a time in `F32x4` lanes.
 #[inline(always)]
 fn depth_rows<const AVX2: bool>(
     depth: &mut [f32],
@@ -468,7 +468,7 @@ fn depth_rows<const AVX2: bool>(
     y0: i64,
     y1: i64,
     write: bool,
-    test4: impl Fn(F4, F4) -> M4,
+    test4: impl Fn(F32x4, F32x4) -> Mask4,
 ) {
     // Without depth writes (and no stencil, which takes the other path) a depth-only
     // fragment changes nothing.
@@ -485,8 +485,8 @@ fn depth_rows<const AVX2: bool>(
         }
         // x + 0.5 − ox is exact in f64 (a multiple of 1/256 below 2^21), and so is adding a
         // whole k (|k| < 2^31) to it: rx below is the value `depth_at` computes for pixel
-        // lo + k. Four pixels at a time in `F4` lanes, each group's depths read, selected and
-        // written whole; the old depths pass through `F4::opaque`, or the select and its
+        // lo + k. Four pixels at a time in `F32x4` lanes, each group's depths read, selected and
+        // written whole; the old depths pass through `F32x4::opaque`, or the select and its
         // store are a masked store (a loop of plain Rust, vectorised by LLVM, came out as
         // one, microcoded on AMD's Zen 2 and 3: benchmark (b) ran at 0.97 G pixels/s on two
         // threads there, and its tail of up to three pixels was one too).
@@ -494,15 +494,15 @@ fn depth_rows<const AVX2: bool>(
         let (start, n) = (r.local(lo, y), (hi - lo) as usize);
         let rx0 = lo as f64 + 0.5 - ox;
         let zf = |k: i64| clamp_depth(z.c + z.dx * (rx0 + (k as i32) as f64) + dyry);
-        let four = |depth: &mut [f32], at: usize, lanes: M4| {
+        let four = |depth: &mut [f32], at: usize, lanes: Mask4| {
             let k = at as i64 - start as i64;
-            let zs = F4::new([zf(k), zf(k + 1), zf(k + 2), zf(k + 3)]);
+            let zs = F32x4::new([zf(k), zf(k + 1), zf(k + 2), zf(k + 3)]);
             let q: &mut [f32; 4] = (&mut depth[at..at + 4]).try_into().expect("four depths");
-            let d = F4::new(*q).opaque();
+            let d = F32x4::new(*q).opaque();
             *q = (test4(zs, d) & lanes).select(zs, d).to_array();
         };
         for g in 0..n / 4 {
-            four(depth, start + 4 * g, M4::from_bits(0xf));
+            four(depth, start + 4 * g, Mask4::from_bits(0xf));
         }
         // The last one to three pixels: the four depths that end the tile's buffer there, or
         // begin there, with the lanes outside the row masked off (they get their own depth
@@ -510,14 +510,14 @@ fn depth_rows<const AVX2: bool>(
         if n % 4 != 0 {
             let (from, end) = (start + (n & !3), start + n);
             let at = from.min(depth.len() - 4);
-            four(depth, at, M4::from_bits(((1u32 << (end - at)) - 1) & !((1u32 << (from - at)) - 1)));
+            four(depth, at, Mask4::from_bits(((1u32 << (end - at)) - 1) & !((1u32 << (from - at)) - 1)));
         }
     }
 }
 
 /// `depth_rows` for a triangle of at most `MASK_ROWS` rows whose window of `MASK_COLUMNS`
 /// columns from x0 lies in the tile: per row, the depth of all eight columns (the same
-/// c + dx·rx + dy·ry, rx exact, as `depth_at`), the test in `F4` lanes (`CompareFunc::test4`)
+/// c + dx·rx + dy·ry, rx exact, as `depth_at`), the test in `F32x4` lanes (`CompareFunc::test4`)
 /// and the row mask select what is written; a column outside the triangle gets its own depth
 /// back (a no-op: this thread owns the tile).
 #[inline(always)]
@@ -548,10 +548,10 @@ fn depth_block(
         let row = &mut depth[start..start + N];
         for h in 0..N / 4 {
             let q = &mut row[4 * h..4 * h + 4];
-            let d = F4::new([q[0], q[1], q[2], q[3]]);
-            let zq = F4::new([zf[4 * h], zf[4 * h + 1], zf[4 * h + 2], zf[4 * h + 3]]);
+            let d = F32x4::new([q[0], q[1], q[2], q[3]]);
+            let zq = F32x4::new([zf[4 * h], zf[4 * h + 1], zf[4 * h + 2], zf[4 * h + 3]]);
             let pass = func.test4(zq, d) & (bits >> (4 * h)) & 0xf;
-            q.copy_from_slice(&M4::from_bits(pass).select(zq, d).to_array());
+            q.copy_from_slice(&Mask4::from_bits(pass).select(zq, d).to_array());
         }
     }
 }
@@ -688,13 +688,13 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
     match state.depth_func {
         // No fragment passes: nothing is written.
         F::Never => {}
-        F::Less => quads!(|z: F4, d: F4| z.lt(d).bits()),
-        F::Equal => quads!(|z: F4, d: F4| z.eq(d).bits()),
-        F::LessEqual => quads!(|z: F4, d: F4| z.le(d).bits()),
-        F::Greater => quads!(|z: F4, d: F4| d.lt(z).bits()),
-        F::NotEqual => quads!(|z: F4, d: F4| !z.eq(d).bits() & 0xf),
-        F::GreaterEqual => quads!(|z: F4, d: F4| d.le(z).bits()),
-        F::Always => quads!(|_: F4, _: F4| 0xf),
+        F::Less => quads!(|z: F32x4, d: F32x4| z.lt(d).bits()),
+        F::Equal => quads!(|z: F32x4, d: F32x4| z.eq(d).bits()),
+        F::LessEqual => quads!(|z: F32x4, d: F32x4| z.le(d).bits()),
+        F::Greater => quads!(|z: F32x4, d: F32x4| d.lt(z).bits()),
+        F::NotEqual => quads!(|z: F32x4, d: F32x4| !z.eq(d).bits() & 0xf),
+        F::GreaterEqual => quads!(|z: F32x4, d: F32x4| d.le(z).bits()),
+        F::Always => quads!(|_: F32x4, _: F32x4| 0xf),
     }
 }
 
@@ -781,7 +781,7 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
     masks: VaryingMasks,
     blk: &Block,
     write: bool,
-    test: impl Fn(F4, F4) -> u32,
+    test: impl Fn(F32x4, F32x4) -> u32,
 ) {
     // The tile's buffers as arrays (`QuadBuffers`), and every quad's first pixel kept to the
     // places a quad's first pixel can have, an even row and an even column of the tile, by
@@ -832,13 +832,13 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
         debug_assert!(at == r.local(xq, yq) && at & !QUAD_PLACES == 0, "a covered quad lies in its tile");
         let base = at & QUAD_PLACES;
         let q = &mut depth[base..base + TILE + 2];
-        let (zf, d) = (F4::new(z), F4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
+        let (zf, d) = (F32x4::new(z), F32x4::new([q[0], q[1], q[TILE], q[TILE + 1]]));
         let alive = test(zf, d) & covered;
         if alive == 0 {
             continue;
         }
         if write {
-            let p = M4::from_bits(alive).select(zf, d).to_array();
+            let p = Mask4::from_bits(alive).select(zf, d).to_array();
             q[0] = p[0];
             q[1] = p[1];
             q[TILE] = p[2];
@@ -908,7 +908,7 @@ unsafe fn blend_row_avx2(row: &mut [[f32; 4]; 2], a: [f32; 4], b: [f32; 4], m: &
     unsafe {
         let new = _mm256_set_m128(_mm_loadu_ps(b.as_ptr()), _mm_loadu_ps(a.as_ptr()));
         let (mut old, mask) = (_mm256_loadu_ps(p), _mm256_loadu_ps(m.as_ptr() as *const f32));
-        // The loaded row through an empty `asm!` (`F4::opaque`'s reason): without it LLVM
+        // The loaded row through an empty `asm!` (`F32x4::opaque`'s reason): without it LLVM
         // makes the blend and its store one masked store, microcoded on AMD's Zen 2 and 3
         // (docs/engine.md §Instruction sets).
         std::arch::asm!("/* {0} */", inout(ymm_reg) old, options(pure, nomem, nostack, preserves_flags));
@@ -962,10 +962,10 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
             // owns the tile).
             Some(depth) if state.depth_test && !stencil => {
                 let q = &mut depth[base..base + TILE + 2];
-                let d = F4::new([q[0], q[1], q[TILE], q[TILE + 1]]);
-                alive &= state.depth_func.test4(F4::new(z), d);
+                let d = F32x4::new([q[0], q[1], q[TILE], q[TILE + 1]]);
+                alive &= state.depth_func.test4(F32x4::new(z), d);
                 if state.depth_write && alive != 0 {
-                    let p = M4::from_bits(alive).select(F4::new(z), d).to_array();
+                    let p = Mask4::from_bits(alive).select(F32x4::new(z), d).to_array();
                     q[0] = p[0];
                     q[1] = p[1];
                     q[TILE] = p[2];
@@ -1016,10 +1016,10 @@ fn shade_quad<const V: usize, FS: FragmentShader<V>>(
                 // thread owns the tile): a branch per lane on coverage mispredicted on every
                 // partly covered quad.
                 for l in 0..4 {
-                    let keep = M4::from_bits((!alive >> l & 1) * 0xf);
+                    let keep = Mask4::from_bits((!alive >> l & 1) * 0xf);
                     let dst = &mut quad[offsets[l]];
                     let c = colors[l].unwrap_or(*dst);
-                    *dst = keep.select(F4::new(*dst).opaque(), F4::new(c)).to_array();
+                    *dst = keep.select(F32x4::new(*dst).opaque(), F32x4::new(c)).to_array();
                 }
             } else {
                 for l in 0..4 {
