@@ -89,8 +89,7 @@ pub(crate) fn filled_vec<T: Copy>(n: usize, value: T) -> Vec<T> {
 
 /// `filled_vec` of zeros, allocated zeroed: fresh memory that size comes from the OS as zero
 /// pages nothing has touched yet, so they are advised in time and written only when a tile is
-/// (writing the zeros, as `filled_vec` does, a 1280×720 target took 0.98 M instructions to
-/// make instead of 0.31).
+/// (writing the zeros, as `filled_vec` does, would touch every page at once).
 pub(crate) fn zeroed_vec<T: Zeroable>(n: usize) -> Vec<T> {
     // SAFETY: zero bytes are a valid `T` (`Zeroable`).
     let zero: T = unsafe { std::mem::zeroed() };

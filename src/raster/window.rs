@@ -62,9 +62,8 @@ impl Plane {
     }
 
     /// Whether the plane is exactly the constant 1 (c = 1, dx and dy ±0): then `at` is
-    /// 1 + ±0 + ±0 = 1 at every finite offset, bit for bit. (Tested on the bits, ±0 alike:
-    /// as three float compares it cost ~2 instructions an entry more in `block_quads_for`,
-    /// 102.85 against 102.63 M a draw of (a).)
+    /// 1 + ±0 + ±0 = 1 at every finite offset, bit for bit. (Tested on the bits, ±0 alike,
+    /// which is cheaper than three float compares.)
     #[inline(always)]
     pub fn is_one(&self) -> bool {
         self.c.to_bits() == 1f64.to_bits() && (self.dx.to_bits() | self.dy.to_bits()) << 1 == 0

@@ -135,9 +135,9 @@ fn records_tile_body<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
 ) {
     let t = tl.t;
     // The entries gathered first, each with its chunk: a walk over the chunks' lists as they
-    // are, with a second walk four entries ahead for the prefetch, kept both walks' state on
-    // the stack, ~20 instructions an entry more. (A kept buffer from `pool` would need
-    // chunk numbers rather than references, and indexing by them cost ~14 an entry.)
+    // are, with a second walk four entries ahead for the prefetch, keeps both walks' state on
+    // the stack. (A kept buffer from `pool` would need chunk numbers rather than references,
+    // and indexing by them costs more than the allocation.)
     let mut list: Vec<(&Batch<V>, u32)> = Vec::with_capacity(tl.batches.iter().map(|b| b.tile_list(t).len()).sum());
     for b in tl.batches {
         list.extend(b.tile_list(t).iter().map(|&e| (b, e)));
@@ -218,10 +218,8 @@ records_tile_for!(
 /// record arena's, which are written over and never read: `Records`), so nothing here can
 /// change an image. At most `POOL_MAX` buffers are kept: enough for those a chunk of 1,024
 /// primitives keeps until the tiles are done (tile offsets, tile lists, and records past its
-/// window or of other kinds) in draws of a million triangles. (With 256, a draw of 100K
-/// triangles gave back 294 and the pool dropped the last chunks' records: the next draw grew
-/// them again from nothing, 119 reallocations and 7 M instructions of copying a draw in the
-/// benchmark's (a).)
+/// window or of other kinds) in draws of a million triangles: a pool too small drops the
+/// last chunks' records, and the next draw grows them again from nothing.
 mod pool {
     use std::any::{Any, TypeId};
     use std::sync::Mutex;
@@ -330,8 +328,7 @@ const SETUP_IN_TILE_MAX_TILES: i64 = 4;
 
 /// A chunk's list entries as assembly makes them, in submission order, each counted in its
 /// tiles' lists as it is pushed (its box is then in registers; a counting pass over the boxes
-/// afterwards read them back, ~78 instructions a triangle for both passes), then filed by
-/// `bin`.
+/// afterwards would read them back), then filed by `bin`.
 struct Bins {
     /// Each entry with its tile when it reaches only one (most of a mesh's), else `MANY`: its
     /// box is then the next of `boxes`.
@@ -560,8 +557,7 @@ impl<'a, const V: usize> Records<'a, V> {
     }
 
     /// The record of list entry `e` (`RECORD` set). The triangle record is tested for first:
-    /// nearly every entry is one (this order counted 120.12 M instructions a draw of (a),
-    /// lines first 120.28 M).
+    /// nearly every entry is one.
     #[inline(always)]
     fn get(&self, e: u32) -> Record<'_, V> {
         let i = (e & !KIND) as usize;

@@ -327,8 +327,8 @@ pub(crate) fn small_record_body<const V: usize, FS: FragmentShader<V>, const AVX
     let bb = rec.bbox();
     let Some((x0, y0, x1, y1)) = r.clip([bb[0] as i64, bb[1] as i64, bb[2] as i64, bb[3] as i64]) else { return true };
     // (Rounded down to even in u32: the box's corners are pixels of the target, below 2^15.
-    // In i64 the mask did not fit an instruction, and LLVM kept it in a register it had to
-    // free for it, five instructions an entry.)
+    // In i64 the mask does not fit an instruction's immediate, and LLVM keeps it in a
+    // register it has to free for it.)
     let even = |v: i64| (v as u32 & !1) as i64;
     let (xb, yb) = (even(x0), even(y0));
     if x1 - xb > MASK_COLUMNS || y1 - yb > MASK_ROWS {
@@ -575,8 +575,7 @@ impl<'a> QuadSetup<'a> {
 
 /// A tile's depth and colour buffers as arrays of `TILE_PIXELS`, for `block_quads` (whose
 /// configuration has both): taken out of the tile for a tile's walk over its records
-/// (`take`), so that they are checked and converted once, not at every triangle (the two
-/// buffers' presence and lengths were ~16 instructions an entry of that walk), or borrowed
+/// (`take`), so that their presence and lengths are checked once, not at every triangle, or borrowed
 /// for one triangle (`borrow`). While taken, the tile has neither; `put_back` returns them.
 pub(crate) struct QuadBuffers<'t> {
     depth: &'t mut [f32; TILE_PIXELS],
@@ -700,8 +699,7 @@ fn block_quads_for<const V: usize, FS: FragmentShader<V>, const AVX2: bool>(
 
 /// Masks over a quad's two rows of two pixels' eight channels, by its lanes (bit l: lane
 /// l): the lower row's (lanes 0 and 1), then the upper's (2 and 3), each all ones over a
-/// lane's channels where its bit is set. (Both rows' in one entry: one index for the two,
-/// three instructions a shaded quad fewer than an entry for each row.)
+/// lane's channels where its bit is set. (Both rows' in one entry: one index for the two.)
 const QUAD_MASKS: [[[u32; 8]; 2]; 16] = {
     let mut m = [[[0u32; 8]; 2]; 16];
     let mut lanes = 0;
@@ -787,8 +785,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
     // places a quad's first pixel can have, an even row and an even column of the tile, by
     // masking the offset's bits (a no-op: a covered quad lies in the tile, at even
     // coordinates), so that the compiler sees each access in bounds and checks none (two
-    // compare-and-branch pairs a quad, one more a shaded quad). (One `and`; bounding the
-    // offset by the last quad's, a `min`, took three instructions a quad.)
+    // compare-and-branch pairs a quad, one more a shaded quad). (One `and`, cheaper than
+    // bounding the offset by the last quad's with a `min`.)
     let QuadBuffers { depth, color } = bufs;
     // Even rows and even columns: the highest is the quad at (TILE − 2, TILE − 2), the last
     // one's first pixel, and its pixels end at TILE_PIXELS (so every masked offset's quad is in
@@ -895,8 +893,8 @@ fn block_quads<const V: usize, FS: FragmentShader<V>, const AVX2: bool, const AF
 
 /// `block_quads`' write of a row's two pixels, `a` and `b`, over `row`: each channel of the
 /// new colour where its mask (`QUAD_MASKS`) is all ones, else the old, as one blend on the
-/// mask's sign bit (the same bits as the bitwise select: a mask is all ones or zero). The
-/// select's and, and-not and or came to ~4 instructions a shaded quad more.
+/// mask's sign bit (the same bits as the bitwise select, and, and-not and or: a mask is all
+/// ones or zero).
 #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 #[inline]

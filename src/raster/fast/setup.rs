@@ -428,7 +428,7 @@ impl<const V: usize> TriRecord<V> {
         // The block's first centre (bounded by the box, which is near the vertices).
         let (px, py) = ((xb * SUB + HALF) as i32, (yb * SUB + HALF) as i32);
         // The same integers in lanes: the three edges' set-up at once (the scalar form below
-        // is ~120 instructions an entry, most of them moves between registers and the stack),
+        // is mostly moves between registers and the stack),
         // the rows' signs straight into quad order, cut to the box by the windows' tables.
         #[cfg(all(target_arch = "x86_64", not(feature = "portable-lanes")))]
         if AVX2 {

@@ -450,8 +450,8 @@ pub(crate) unsafe fn write_kept<const V: usize>(f: &Fours<V>, slots: &mut [TriRe
     }
     // The header: eight i32 columns (the coordinates, then the box as `TriRecord::new` packs
     // it, its u16s two to an i32), two 4 × 4 transposes. (Packed here in i32 lanes rather
-    // than by a shared per-record function: that gave 130.39 M instructions a draw of (a)
-    // against 130.06; the test compares the bytes with `TriRecord::new`'s.)
+    // than by a shared per-record function; the test compares the bytes with
+    // `TriRecord::new`'s.)
     let b = &f.bbox;
     let lo: [i32; 4] = std::array::from_fn(|l| (b[0][l] | (f.front[l] as i32) << 15) | b[1][l] << 16);
     let hi: [i32; 4] = std::array::from_fn(|l| b[2][l] | b[3][l] << 16);
