@@ -30,7 +30,7 @@ use crate::raster::state::{self, CullFace, FrontFace, RasterState, Viewport};
 use crate::raster::target::{self, Framebuffer, TILE};
 use crate::raster::{DrawStats, Exec, Topology};
 use scan::TileRect;
-use setup::{Tri, TriRecord, WinVert, area2, floor_div_pow2, is_culled, setup_geometry, setup_triangle, to_window};
+use setup::{Tri, TriRecord, WinVert, area2, floor_div_pow2, setup_geometry, setup_triangle, to_window};
 
 /// Prefetch hints for the cache lines at p, p + 64, … below p + len (a hint only: it never
 /// faults and changes no value).
@@ -781,10 +781,9 @@ fn assemble_triangle<const V: usize>(
     // Facing is decided once for the whole clipped polygon (its doubled area is the sum of its
     // fan's), so snapping cannot flip one sliver of it.
     let poly_area: i64 = (1..poly.len() - 1).map(|k| area2(&poly[0], &poly[k], &poly[k + 1])).sum();
-    let (culled, front) = is_culled(poly_area, state.cull, state.front_face);
-    if culled {
+    let Some(front) = crate::raster::spec::setup::cull(poly_area as i128, state.cull, state.front_face) else {
         return true;
-    }
+    };
     match state.polygon_mode {
         state::PolygonMode::Fill => {
             for k in 1..poly.len() - 1 {

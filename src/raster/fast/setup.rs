@@ -94,22 +94,6 @@ pub struct TriGeom {
     pub front: bool,
 }
 
-/// Cull decision from the signed doubled area of the snapped window triangle (y up, so CCW is
-/// positive). Zero area is always culled.
-pub fn is_culled(area2: i64, cull: CullFace, front_face: FrontFace) -> (bool, bool) {
-    if area2 == 0 {
-        return (true, true);
-    }
-    let front = (area2 > 0) == (front_face == FrontFace::Ccw);
-    let culled = match cull {
-        CullFace::None => false,
-        CullFace::Front => front,
-        CullFace::Back => !front,
-        CullFace::FrontAndBack => true,
-    };
-    (culled, front)
-}
-
 /// The doubled signed area of the window triangle a, b, c (sub-pixel units², y up).
 #[inline]
 pub fn area2<const V: usize>(a: &WinVert<V>, b: &WinVert<V>, c: &WinVert<V>) -> i64 {
@@ -150,10 +134,7 @@ pub fn coverage<const V: usize>(
 #[inline(always)]
 pub fn coverage_xy(v: [[i64; 2]; 3], cull: CullFace, front_face: FrontFace, clamp: [i64; 4]) -> Option<Coverage> {
     let a2 = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]);
-    let (culled, front) = is_culled(a2, cull, front_face);
-    if culled {
-        return None;
-    }
+    let front = crate::raster::spec::setup::cull(a2 as i128, cull, front_face)?;
     let xmin = v[0][0].min(v[1][0]).min(v[2][0]);
     let xmax = v[0][0].max(v[1][0]).max(v[2][0]);
     let ymin = v[0][1].min(v[1][1]).min(v[2][1]);

@@ -202,7 +202,7 @@ pub(crate) fn setup4<const V: usize, const AVX2: bool>(
     // (below 2^53) too: each lane has the i64 arithmetic's values.
     let a2 = lanes(|l| (sx[1][l] - sx[0][l]) * (sy[2][l] - sy[0][l]) - (sx[2][l] - sx[0][l]) * (sy[1][l] - sy[0][l]));
     let ccw_front = front_face == FrontFace::Ccw;
-    // `is_culled`: zero area always, else by the cull face (a dropped lane is not drawn
+    // `spec::setup::cull`: zero area always, else by the cull face (a dropped lane is not drawn
     // either: `live` below).
     let front = lanes(|l| (a2[l] > 0.0) == ccw_front);
     let drawn_face = lanes(|l| match cull {

@@ -46,7 +46,9 @@ pub fn area2(v: [[i64; 2]; 3]) -> i128 {
 
 /// Facing and culling (GL 4.6 §14.6.1): a polygon is front-facing when its signed area has
 /// the sign glFrontFace names (positive for CCW); one of zero area is always culled. Returns
-/// the facing of a polygon that is drawn, None for a culled one.
+/// the facing of a polygon that is drawn, None for a culled one. (The fast engine decides by
+/// this function too.)
+#[inline]
 pub fn cull(area2: i128, cull: CullFace, front_face: FrontFace) -> Option<bool> {
     if area2 == 0 {
         return None;
