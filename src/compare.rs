@@ -1,8 +1,9 @@
 //! Image comparison for other renderers' CI (`prtref compare A B`): PSNR, RMSE, max error, the
 //! pixels off by more than 1, 2 and 8 levels, coverage mismatch, and an amplified heat map.
 //!
-//! Errors are measured per pixel as the largest channel difference over R, G, B, in 8-bit levels
-//! (|a − b|·255; float images are compared in the same units, unclamped). RMSE is over all
+//! Errors are measured per pixel as the largest channel difference over R, G, B, in 8-bit levels:
+//! when both inputs are 8-bit images, exactly, as integers |a − b|; otherwise (either input is
+//! a float or 16-bit image) as |a − b|·255 of the values in [0, 1] units, unclamped, in f64. RMSE is over all
 //! channels of all pixels, in [0, 1] units; PSNR = 20·log10(1 / RMSE), infinite when equal.
 //! Coverage (geometry vs background) comes from alpha when either image has alpha < 1, else from
 //! a given background colour; a pixel whose coverage differs counts as a coverage mismatch.
@@ -29,12 +30,58 @@ pub struct Report {
 pub struct Images {
     pub a: image::Rgba32FImage,
     pub b: image::Rgba32FImage,
+    /// Both inputs' 8-bit levels, when both are 8-bit images: their errors are then integers,
+    /// counted exactly (a level's c/255 in f32 would make an exact 1-level difference
+    /// 1.0000001 levels).
+    pub levels: Option<(image::RgbaImage, image::RgbaImage)>,
+}
+
+impl Images {
+    /// Two 8-bit images, compared in integer levels.
+    pub fn from_rgba8(a: image::RgbaImage, b: image::RgbaImage) -> Images {
+        let f = |i: &image::RgbaImage| image::DynamicImage::ImageRgba8(i.clone()).to_rgba32f();
+        Images { a: f(&a), b: f(&b), levels: Some((a, b)) }
+    }
+
+    /// Two float images, compared in [0, 1] units × 255.
+    pub fn from_float(a: image::Rgba32FImage, b: image::Rgba32FImage) -> Images {
+        Images { a, b, levels: None }
+    }
+
+    /// Pixel `i`'s error in levels: the largest of its R, G, B differences.
+    fn error(&self, i: usize) -> f64 {
+        match &self.levels {
+            Some((a, b)) => {
+                let (p, q) = (&a.as_raw()[4 * i..4 * i + 3], &b.as_raw()[4 * i..4 * i + 3]);
+                (0..3).map(|k| p[k].abs_diff(q[k])).max().unwrap_or(0) as f64
+            }
+            None => {
+                let (p, q) = (&self.a.as_raw()[4 * i..4 * i + 3], &self.b.as_raw()[4 * i..4 * i + 3]);
+                (0..3).map(|k| ((p[k] - q[k]) as f64).abs() * 255.0).fold(0.0, f64::max)
+            }
+        }
+    }
+
+    /// Channel k of pixel i of image a or b, in [0, 1] units (exact levels / 255 for 8-bit).
+    fn value(&self, second: bool, i: usize, k: usize) -> f64 {
+        match &self.levels {
+            Some((a, b)) => (if second { b } else { a }).as_raw()[4 * i + k] as f64 / 255.0,
+            None => (if second { &self.b } else { &self.a }).as_raw()[4 * i + k] as f64,
+        }
+    }
 }
 
 /// Loads both images (PNG, EXR, HDR, …); any problem names the file.
 pub fn load(a: &Path, b: &Path) -> Result<Images, String> {
     let read = |p: &Path| {
         image::open(p).map(|i| i.to_rgba32f()).map_err(|e| format!("{}: cannot read image: {e}", p.display()))
+    };
+    let is_8bit = |p: &Path| -> Result<bool, String> {
+        let i = image::open(p).map_err(|e| format!("{}: cannot read image: {e}", p.display()))?;
+        Ok(matches!(
+            i.color(),
+            image::ColorType::L8 | image::ColorType::La8 | image::ColorType::Rgb8 | image::ColorType::Rgba8
+        ))
     };
     let (a_img, b_img) = (read(a)?, read(b)?);
     if a_img.dimensions() != b_img.dimensions() {
@@ -48,11 +95,11 @@ pub fn load(a: &Path, b: &Path) -> Result<Images, String> {
             b_img.height()
         ));
     }
-    Ok(Images { a: a_img, b: b_img })
-}
-
-fn pixel_error(p: &image::Rgba<f32>, q: &image::Rgba<f32>) -> f64 {
-    (0..3).map(|k| ((p.0[k] - q.0[k]) as f64).abs() * 255.0).fold(0.0, f64::max)
+    if is_8bit(a)? && is_8bit(b)? {
+        let read8 = |p: &Path| image::open(p).map(|i| i.to_rgba8()).map_err(|e| format!("{}: {e}", p.display()));
+        return Ok(Images { a: a_img, b: b_img, levels: Some((read8(a)?, read8(b)?)) });
+    }
+    Ok(Images::from_float(a_img, b_img))
 }
 
 /// Compares; `tolerance` in levels; `background` (0–255 RGB) for coverage without alpha.
@@ -60,26 +107,28 @@ pub fn compare(im: &Images, tolerance: f64, background: Option<[u8; 3]>) -> Repo
     let (mut sq, mut max_error) = (0.0f64, 0.0f64);
     let (mut o1, mut o2, mut o8, mut ot) = (0, 0, 0, 0);
     let use_alpha = im.a.pixels().chain(im.b.pixels()).any(|p| p.0[3] < 1.0);
-    let covered = |p: &image::Rgba<f32>| -> Option<bool> {
+    // A pixel is background where it has alpha 0 (when either image has alpha), else where it
+    // is the background colour: exactly for 8-bit images, to within half a level for float.
+    let covered = |second: bool, i: usize| -> Option<bool> {
         if use_alpha {
-            Some(p.0[3] > 0.0)
+            Some(im.value(second, i, 3) > 0.0)
         } else {
-            background.map(|bg| (0..3).any(|k| ((p.0[k] * 255.0) as f64 - bg[k] as f64).abs() > 0.5))
+            background.map(|bg| (0..3).any(|k| (im.value(second, i, k) * 255.0 - bg[k] as f64).abs() > 0.5))
         }
     };
     let mut mismatch = if use_alpha || background.is_some() { Some(0) } else { None };
-    for (p, q) in im.a.pixels().zip(im.b.pixels()) {
+    for i in 0..(im.a.width() as usize * im.a.height() as usize) {
         for k in 0..3 {
-            let d = (p.0[k] - q.0[k]) as f64;
+            let d = im.value(false, i, k) - im.value(true, i, k);
             sq += d * d;
         }
-        let e = pixel_error(p, q);
+        let e = im.error(i);
         max_error = max_error.max(e);
         o1 += (e > 1.0) as usize;
         o2 += (e > 2.0) as usize;
         o8 += (e > 8.0) as usize;
         ot += (e > tolerance) as usize;
-        if let (Some(m), Some(a), Some(b)) = (mismatch.as_mut(), covered(p), covered(q)) {
+        if let (Some(m), Some(a), Some(b)) = (mismatch.as_mut(), covered(false, i), covered(true, i)) {
             *m += (a != b) as usize;
         }
     }
@@ -103,8 +152,8 @@ pub fn compare(im: &Images, tolerance: f64, background: Option<[u8; 3]>) -> Repo
 /// The heat map: each pixel's error × `gain` on a black → red → yellow → white ramp.
 pub fn heat_map(im: &Images, gain: f64) -> image::RgbaImage {
     let mut out = image::RgbaImage::new(im.a.width(), im.a.height());
-    for ((p, q), o) in im.a.pixels().zip(im.b.pixels()).zip(out.pixels_mut()) {
-        let t = (pixel_error(p, q) * gain / 255.0).clamp(0.0, 3.0);
+    for (i, o) in out.pixels_mut().enumerate() {
+        let t = (im.error(i) * gain / 255.0).clamp(0.0, 3.0);
         let ch = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
         *o = image::Rgba([ch(t), ch(t - 1.0), ch(t - 2.0), 255]);
     }
@@ -141,14 +190,14 @@ mod tests {
     fn metrics_by_hand() {
         let a = img(4, 1, |_, _| [0.5, 0.5, 0.5, 1.0]);
         let b = img(4, 1, |x, _| if x == 0 { [0.5 + 3.0 / 255.0, 0.5, 0.5, 1.0] } else { [0.5, 0.5, 0.5, 1.0] });
-        let r = compare(&Images { a, b }, 2.0, None);
+        let r = compare(&Images::from_float(a, b), 2.0, None);
         assert!((r.max_error - 3.0).abs() < 1e-4);
         assert_eq!((r.over_1, r.over_2, r.over_8, r.over_tolerance), (1, 1, 0, 1));
         // One channel of 12 off by 3/255.
         let want = ((3.0f64 / 255.0).powi(2) / 12.0).sqrt();
         assert!((r.rmse - want).abs() < 1e-6, "{}", r.rmse);
         assert_eq!(r.coverage_mismatch, None);
-        let same = compare(&Images { a: img(2, 2, |_, _| [0.1; 4]), b: img(2, 2, |_, _| [0.1; 4]) }, 1.0, None);
+        let same = compare(&Images::from_float(img(2, 2, |_, _| [0.1; 4]), img(2, 2, |_, _| [0.1; 4])), 1.0, None);
         assert!(same.psnr.is_infinite() && same.rmse == 0.0);
     }
 
@@ -157,13 +206,46 @@ mod tests {
         let bg = [0.0, 0.0, 0.0, 1.0];
         let a = img(3, 1, |x, _| if x == 0 { [1.0, 1.0, 1.0, 1.0] } else { bg });
         let b = img(3, 1, |x, _| if x <= 1 { [1.0, 1.0, 1.0, 1.0] } else { bg });
-        let r = compare(&Images { a: a.clone(), b: b.clone() }, 1.0, Some([0, 0, 0]));
+        let r = compare(&Images::from_float(a.clone(), b.clone()), 1.0, Some([0, 0, 0]));
         assert_eq!(r.coverage_mismatch, Some(1));
         let a2 = img(2, 1, |x, _| [0.2, 0.2, 0.2, if x == 0 { 0.0 } else { 1.0 }]);
         let b2 = img(2, 1, |_, _| [0.2, 0.2, 0.2, 1.0]);
-        assert_eq!(compare(&Images { a: a2, b: b2 }, 1.0, None).coverage_mismatch, Some(1));
-        let h = heat_map(&Images { a, b }, 3.0);
+        assert_eq!(compare(&Images::from_float(a2, b2), 1.0, None).coverage_mismatch, Some(1));
+        let h = heat_map(&Images::from_float(a, b), 3.0);
         assert_eq!(h.get_pixel(0, 0).0, [0, 0, 0, 255]);
         assert_eq!(h.get_pixel(1, 0).0, [255, 255, 255, 255]);
+    }
+
+    /// 8-bit inputs differing by exactly 1 or 2 levels in one channel, at every base level:
+    /// a 1-level pair is never over 1, a 2-level pair always over 1 and never over 2 (in
+    /// f32 units of c/255 some exact 1-level pairs came out 1.0000001 levels).
+    #[test]
+    fn eight_bit_levels_are_counted_exactly() {
+        for d in [1u8, 2] {
+            let n = 256 - d as u32;
+            let a = image::RgbaImage::from_fn(n, 3, |x, y| {
+                let mut p = [90, 90, 90, 255];
+                p[y as usize] = x as u8;
+                image::Rgba(p)
+            });
+            let b = image::RgbaImage::from_fn(n, 3, |x, y| {
+                let mut p = [90, 90, 90, 255];
+                p[y as usize] = x as u8 + d;
+                image::Rgba(p)
+            });
+            let r = compare(&Images::from_rgba8(a.clone(), b.clone()), 1.0, None);
+            let all = 3 * n as usize;
+            assert_eq!(r.max_error, d as f64);
+            assert_eq!(
+                (r.over_1, r.over_2, r.over_tolerance),
+                (if d == 1 { 0 } else { all }, 0, if d == 1 { 0 } else { all })
+            );
+            // The same pixels as float images of c/255: the old way, which miscounted.
+            let f = |i: &image::RgbaImage| image::DynamicImage::ImageRgba8(i.clone()).to_rgba32f();
+            let rf = compare(&Images::from_float(f(&a), f(&b)), 1.0, None);
+            if d == 1 {
+                assert!(rf.over_1 > 0, "the float comparison of c/255 values was expected to miscount");
+            }
+        }
     }
 }

@@ -268,10 +268,7 @@ pub struct ImageError {
 }
 
 pub fn image_error(a: &image::RgbaImage, b: &image::RgbaImage) -> ImageError {
-    let im = crate::compare::Images {
-        a: image::DynamicImage::ImageRgba8(a.clone()).to_rgba32f(),
-        b: image::DynamicImage::ImageRgba8(b.clone()).to_rgba32f(),
-    };
+    let im = crate::compare::Images::from_rgba8(a.clone(), b.clone());
     let r = crate::compare::compare(&im, 1.0, None);
     ImageError { rmse: r.rmse, psnr: r.psnr, max: r.max_error, over_1: r.over_1 }
 }
