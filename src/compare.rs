@@ -73,17 +73,13 @@ impl Images {
 
 /// Loads both images (PNG, EXR, HDR, …); any problem names the file.
 pub fn load(a: &Path, b: &Path) -> Result<Images, String> {
-    let read = |p: &Path| {
-        image::open(p).map(|i| i.to_rgba32f()).map_err(|e| format!("{}: cannot read image: {e}", p.display()))
+    let read = |p: &Path| image::open(p).map_err(|e| format!("{}: cannot read image: {e}", p.display()));
+    let (a_in, b_in) = (read(a)?, read(b)?);
+    let is_8bit = |i: &image::DynamicImage| {
+        use image::ColorType::*;
+        matches!(i.color(), L8 | La8 | Rgb8 | Rgba8)
     };
-    let is_8bit = |p: &Path| -> Result<bool, String> {
-        let i = image::open(p).map_err(|e| format!("{}: cannot read image: {e}", p.display()))?;
-        Ok(matches!(
-            i.color(),
-            image::ColorType::L8 | image::ColorType::La8 | image::ColorType::Rgb8 | image::ColorType::Rgba8
-        ))
-    };
-    let (a_img, b_img) = (read(a)?, read(b)?);
+    let (a_img, b_img) = (a_in.to_rgba32f(), b_in.to_rgba32f());
     if a_img.dimensions() != b_img.dimensions() {
         return Err(format!(
             "{} is {}×{} but {} is {}×{}",
@@ -95,9 +91,8 @@ pub fn load(a: &Path, b: &Path) -> Result<Images, String> {
             b_img.height()
         ));
     }
-    if is_8bit(a)? && is_8bit(b)? {
-        let read8 = |p: &Path| image::open(p).map(|i| i.to_rgba8()).map_err(|e| format!("{}: {e}", p.display()));
-        return Ok(Images { a: a_img, b: b_img, levels: Some((read8(a)?, read8(b)?)) });
+    if is_8bit(&a_in) && is_8bit(&b_in) {
+        return Ok(Images { a: a_img, b: b_img, levels: Some((a_in.to_rgba8(), b_in.to_rgba8())) });
     }
     Ok(Images::from_float(a_img, b_img))
 }

@@ -6,6 +6,7 @@
 //! sharing an edge that crosses a plane then compute the same new vertex bit for bit, so the
 //! clipped edge stays shared and the pair stays watertight.
 
+use super::shader::VsOut;
 use crate::math::dd::DoubleDouble;
 
 /// A vertex in clip space with its varyings, in f64.
@@ -13,6 +14,20 @@ use crate::math::dd::DoubleDouble;
 pub struct ClipVert<const V: usize> {
     pub pos: [f64; 4],
     pub var: [f64; V],
+}
+
+/// Whether a vertex shader's clip position has no NaN or infinity; a primitive with one that
+/// has is dropped (GL leaves its result undefined). All four are tested without an early exit:
+/// almost every vertex is finite, and a branch per coordinate costs more than the test.
+#[inline(always)]
+pub fn finite_position<const V: usize>(o: &VsOut<V>) -> bool {
+    o.position.iter().fold(true, |all, c| all & c.is_finite())
+}
+
+/// A vertex shader's output widened to f64 for clipping (exactly: every f32 is an f64).
+#[inline(always)]
+pub fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
+    ClipVert { pos: o.position.map(|c| c as f64), var: o.varyings.map(|c| c as f64) }
 }
 
 /// Clip-plane distances d ≥ 0 inside, in the fixed order x ≥ −w, x ≤ w, y ≥ −w, y ≤ w,

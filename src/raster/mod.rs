@@ -42,6 +42,16 @@ pub enum Topology {
     Lines,
 }
 
+impl Topology {
+    /// Indices a primitive takes: 3 for a triangle, 2 for a line.
+    pub fn indices_per_primitive(self) -> usize {
+        match self {
+            Topology::Triangles => 3,
+            Topology::Lines => 2,
+        }
+    }
+}
+
 /// How a draw may use threads. Both give identical bytes; `Serial` is for callers that are
 /// already parallel (the hemi-cube runs one small target per vertex on each thread). The
 /// specification engine always runs on the calling thread.
@@ -200,11 +210,7 @@ pub fn draw_with<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
 /// primitives or name no vertex, a viewport that is not finite, not positive or past
 /// `window::MAX_VIEWPORT` (GL's GL_MAX_VIEWPORT_DIMS, which keeps the edge functions exact).
 fn check(state: &RasterState, vertices: usize, indices: &[u32], topology: Topology) -> Result<(), DrawError> {
-    let per = match topology {
-        Topology::Triangles => 3,
-        Topology::Lines => 2,
-    };
-    if !indices.len().is_multiple_of(per) {
+    if !indices.len().is_multiple_of(topology.indices_per_primitive()) {
         return Err(DrawError::IndexCount { count: indices.len(), topology });
     }
     // Every index tested without an early exit (a fold the compiler vectorises), and the

@@ -211,6 +211,10 @@ impl<'a, const V: usize> Quad<'a, V> {
         }
     }
 }
+/// The mask of all `v` varyings, bit k for varying k (every bit for 64 or more).
+pub const fn all_varyings(v: usize) -> u64 {
+    if v >= 64 { u64::MAX } else { (1u64 << v) - 1 }
+}
 
 pub trait FragmentShader<const V: usize>: Sync {
     /// Whether `shade` may return `None` (GLSL `discard`). A shader that never discards gets

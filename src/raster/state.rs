@@ -111,13 +111,15 @@ impl Default for StencilFace {
 }
 
 impl StencilFace {
-    /// Applies `op` through the write mask.
+    /// The stencil update (GL 4.6 §17.3.3): `op`'s result written through the write mask,
+    /// (stored & ¬wmask) | (op(stored) & wmask).
     #[inline]
     pub fn update(&self, s: u8, op: StencilOp) -> u8 {
         let v = op.apply(s, self.reference);
         (s & !self.write_mask) | (v & self.write_mask)
     }
 
+    /// The stencil test (GL 4.6 §17.3.3): (reference & mask) FUNC (stored & mask).
     #[inline]
     pub fn passes(&self, s: u8) -> bool {
         self.func.test(self.reference & self.mask, s & self.mask)

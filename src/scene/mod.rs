@@ -480,14 +480,10 @@ impl Scene {
             .collect()
     }
 
+    /// The diagonal of the scene's bounding box: the precompute's (`prt::diagonal`), which
+    /// ε and the far plane are fractions of.
     pub fn diagonal(&self) -> f64 {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        for o in &self.objects {
-            let (a, b) = o.mesh.bounds();
-            lo = lo.min(DVec3::from(a));
-            hi = hi.max(DVec3::from(b));
-        }
-        (hi - lo).length()
+        crate::prt::diagonal(&self.prt_objects())
     }
 
     pub fn triangle_count(&self) -> usize {

@@ -23,7 +23,7 @@ mod setup_lanes;
 
 use rayon::prelude::*;
 
-use crate::raster::clip::{self, ClipVert, clip_line, clip_triangle, outcode, outcode_f32};
+use crate::raster::clip::{self, ClipVert, clip_line, clip_triangle, finite_position, outcode, outcode_f32, to_clip};
 use crate::raster::line::Line;
 use crate::raster::shader::{FragmentShader, VaryingMasks, VertexShader, VsOut};
 use crate::raster::state::{self, CullFace, FrontFace, RasterState, Viewport};
@@ -603,31 +603,6 @@ fn tiles_reached(b: [i32; 4]) -> i64 {
     span(b[0], b[2]) * span(b[1], b[3])
 }
 
-/// Whether a clip position has no NaN or infinity (all four tested, without an early exit:
-/// almost every vertex is finite, and a branch per coordinate costs more than the test).
-#[inline(always)]
-fn finite_position<const V: usize>(o: &VsOut<V>) -> bool {
-    o.position.iter().fold(true, |all, c| all & c.is_finite())
-}
-
-fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
-    let mut var = [0.0; V];
-    for k in 0..V {
-        var[k] = o.varyings[k] as f64;
-    }
-    let p = o.position;
-    ClipVert { pos: [p[0] as f64, p[1] as f64, p[2] as f64, p[3] as f64], var }
-}
-
-/// The pixel rectangle fragments may land in: the target ∩ the scissor box.
-fn clamp_rect(fb: &Framebuffer, state: &RasterState) -> [i64; 4] {
-    let mut r = [0, 0, fb.width as i64, fb.height as i64];
-    if let Some(s) = state.scissor {
-        r = [r[0].max(s.x), r[1].max(s.y), r[2].min(s.x + s.width.max(0)), r[3].min(s.y + s.height.max(0))];
-    }
-    r
-}
-
 /// Window vertices of a (possibly clipped) triangle, as a fan, in a fixed array with its
 /// length; None if any vertex is degenerate.
 fn window_poly<const V: usize>(
@@ -855,15 +830,12 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     topology: Topology,
     exec: Exec,
 ) -> DrawStats {
-    let per = match topology {
-        Topology::Triangles => 3,
-        Topology::Lines => 2,
-    };
+    let per = topology.indices_per_primitive();
     let parallel = exec == Exec::Parallel && rayon::current_num_threads() > 1;
     // The varyings the fragment shader reads, asked once: only their planes are set up in
     // the lanes, a record's later lines, holding only planes of others, are neither written
     // over a kept slot nor asked for by the tiles, and the others read as 0.
-    let read = fs.varyings_read() & if V >= 64 { u64::MAX } else { (1u64 << V) - 1 };
+    let read = fs.varyings_read() & crate::raster::shader::all_varyings(V);
     let masks = VaryingMasks { flat: VS::FLAT, unread: !read };
 
     // 1. Vertex shading. When there are no more indices than vertices (each vertex used about
@@ -911,7 +883,7 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     // a tile walks each chunk's list of it, and the end of each short list is a branch the
     // predictor misses; fewer, longer chunks would leave a thread idle at the end of assembly. (Only
     // the work's division depends on the thread count, never an image.)
-    let clamp = clamp_rect(fb, state);
+    let clamp = crate::raster::spec::scissor_box(fb, state);
     let (tx, ty) = (fb.tiles_x, fb.tiles_y);
     let ntiles = tx * ty;
     let threads = if parallel { rayon::current_num_threads() } else { 1 };

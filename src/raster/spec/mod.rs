@@ -16,10 +16,10 @@
 
 pub mod setup;
 
-use super::clip::{ClipVert, MAX_POLY, clip_line, clip_triangle, outcode};
+use super::clip::{ClipVert, MAX_POLY, clip_line, clip_triangle, finite_position, outcode, to_clip};
 use super::line::Line;
-use super::shader::{Fragment, FragmentShader, VertexShader, VsOut};
-use super::state::{CompareFunc, PolygonMode, RasterState, StencilFace, StencilOp};
+use super::shader::{Fragment, FragmentShader, VertexShader, VsOut, all_varyings};
+use super::state::{PolygonMode, RasterState};
 use super::target::Framebuffer;
 use super::window::{Plane, WinVert};
 use super::{DrawStats, Topology};
@@ -48,11 +48,8 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     indices: &[u32],
     topology: Topology,
 ) -> DrawStats {
-    let per = match topology {
-        Topology::Triangles => 3,
-        Topology::Lines => 2,
-    };
-    let all = if V >= 64 { u64::MAX } else { (1u64 << V) - 1 };
+    let per = topology.indices_per_primitive();
+    let all = all_varyings(V);
     let f = Frag {
         fs,
         flat: VS::FLAT & all,
@@ -65,7 +62,7 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     let mut stats = DrawStats { primitives: indices.len() / per, ..DrawStats::default() };
     for prim in indices.chunks_exact(per) {
         let out: Vec<VsOut<V>> = prim.iter().map(|&i| vs.shade(&vertices[i as usize])).collect();
-        if !out.iter().all(|o| o.position.iter().all(|c| c.is_finite())) {
+        if !out.iter().all(finite_position) {
             // GL leaves non-finite positions undefined; prtref drops the primitive.
             stats.non_finite += 1;
             continue;
@@ -87,12 +84,8 @@ pub(crate) fn draw<const V: usize, VS: VertexShader<V>, FS: FragmentShader<V>>(
     stats
 }
 
-/// A vertex shader's output widened to f64 for clipping.
-fn to_clip<const V: usize>(o: &VsOut<V>) -> ClipVert<V> {
-    ClipVert { pos: o.position.map(|c| c as f64), var: o.varyings.map(|c| c as f64) }
-}
-
-/// The rectangle fragments may land in: the target ∩ the scissor box (GL 4.6 §14.9.2).
+/// The rectangle fragments may land in: the target ∩ the scissor box (GL 4.6 §14.9.2). (The
+/// fast engine clamps its primitives' boxes to it.)
 pub fn scissor_box(fb: &Framebuffer, state: &RasterState) -> [i64; 4] {
     let mut r = [0, 0, fb.width as i64, fb.height as i64];
     if let Some(s) = state.scissor {
@@ -294,7 +287,8 @@ fn lane<const V: usize, FS>(t: &Triangle<V>, f: &Frag<FS>, provoking: &[f32; V],
 }
 
 /// The per-fragment operations after shading, in GL's order (GL 4.6 §17.3): the stencil
-/// test, the depth test, the stencil update by their outcome, the depth write, then the colour
+/// test (`StencilFace::passes`, §17.3.3), the depth test (`CompareFunc::test`, §17.3.4), the
+/// stencil update by their outcome (`StencilFace::update`), the depth write, then the colour
 /// write through the colour mask (§17.4.2). `color` is None when no colour is written. A
 /// disabled test passes and writes nothing; so does a test whose buffer the target lacks.
 fn fragment_ops(
@@ -310,15 +304,15 @@ fn fragment_ops(
     let px = fb.pixel_mut(x as usize, y as usize);
     let mut stencil = px.stencil.filter(|_| state.stencil_test);
     if let Some(s) = stencil.as_deref_mut()
-        && !stencil_test(face, *s)
+        && !face.passes(*s)
     {
-        *s = stencil_update(face, *s, face.sfail);
+        *s = face.update(*s, face.sfail);
         return;
     }
     let depth = px.depth.filter(|_| state.depth_test);
-    let depth_passes = depth.as_deref().is_none_or(|&stored| depth_test(state.depth_func, z, stored));
+    let depth_passes = depth.as_deref().is_none_or(|&stored| state.depth_func.test(z, stored));
     if let Some(s) = stencil {
-        *s = stencil_update(face, *s, if depth_passes { face.dppass } else { face.dpfail });
+        *s = face.update(*s, if depth_passes { face.dppass } else { face.dpfail });
     }
     if !depth_passes {
         return;
@@ -335,23 +329,6 @@ fn fragment_ops(
             }
         }
     }
-}
-
-/// The stencil test (GL 4.6 §17.3.3): (reference & mask) FUNC (stored & mask), with the state
-/// of the fragment's face.
-pub fn stencil_test(face: &StencilFace, stored: u8) -> bool {
-    face.func.test(face.reference & face.mask, stored & face.mask)
-}
-
-/// A stencil operation's result, written through the face's write mask (GL 4.6 §17.3.3).
-pub fn stencil_update(face: &StencilFace, stored: u8, op: StencilOp) -> u8 {
-    let v = op.apply(stored, face.reference);
-    (stored & !face.write_mask) | (v & face.write_mask)
-}
-
-/// The depth test (GL 4.6 §17.3.4): the fragment's depth FUNC the stored depth.
-pub fn depth_test(func: CompareFunc, z: f32, stored: f32) -> bool {
-    func.test(z, stored)
 }
 
 /// A line's fragments (`Line::for_each_pixel`'s rule), each shaded alone: its derivatives
