@@ -62,6 +62,16 @@ impl Images {
         }
     }
 
+    /// The first pixel with the largest error (its index, row-major from the top-left) and
+    /// the error; None for empty images.
+    pub fn worst(&self) -> Option<(usize, f64)> {
+        let n = self.a.width() as usize * self.a.height() as usize;
+        (0..n).map(|i| (i, self.error(i))).fold(None, |best, (i, e)| match best {
+            Some((_, b)) if b >= e => best,
+            _ => Some((i, e)),
+        })
+    }
+
     /// Channel k of pixel i of image a or b, in [0, 1] units (exact levels / 255 for 8-bit).
     fn value(&self, second: bool, i: usize, k: usize) -> f64 {
         match &self.levels {
@@ -69,6 +79,31 @@ impl Images {
             None => (if second { &self.b } else { &self.a }).as_raw()[4 * i + k] as f64,
         }
     }
+}
+
+/// `--background`'s value: "R,G,B" in 8-bit levels (0–255), or in [0, 1] units when any
+/// component has a decimal point (the scene's `background`), rounded to levels by
+/// `target::unorm8`, the rule the PNG writer applies to the cleared pixels.
+pub fn parse_background(s: &str) -> Result<[u8; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || format!("--background '{s}' is not R,G,B in 0..=255 or in [0, 1]");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let float = parts.iter().any(|p| p.contains('.'));
+    let mut out = [0u8; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = if float {
+            let v: f32 = p.parse().map_err(|_| bad())?;
+            if !(0.0..=1.0).contains(&v) {
+                return Err(bad());
+            }
+            crate::raster::target::unorm8(v)
+        } else {
+            p.parse().map_err(|_| bad())?
+        };
+    }
+    Ok(out)
 }
 
 /// Loads both images (PNG, EXR, HDR, …); any problem names the file.
@@ -214,6 +249,17 @@ mod tests {
     /// 8-bit inputs differing by exactly 1 or 2 levels in one channel, at every base level:
     /// a 1-level pair is never over 1, a 2-level pair always over 1 and never over 2 (in
     /// f32 units of c/255 some exact 1-level pairs came out 1.0000001 levels).
+    #[test]
+    fn backgrounds_parse_as_levels_or_as_scene_floats() {
+        assert_eq!(parse_background("10, 20,30"), Ok([10, 20, 30]));
+        // 0.1·255 = 25.5 → 26 (ties to even: 25 is odd), 0.5 → 127.5 → 128, 1.0 → 255.
+        assert_eq!(parse_background("0.1,0.5,1.0"), Ok([26, 128, 255]));
+        assert_eq!(parse_background("0,0.5,1"), Ok([0, 128, 255]));
+        for bad in ["1,2", "256,0,0", "0.5,1.5,0", "a,b,c", "-1,0,0"] {
+            assert!(parse_background(bad).is_err(), "{bad}");
+        }
+    }
+
     #[test]
     fn eight_bit_levels_are_counted_exactly() {
         for d in [1u8, 2] {

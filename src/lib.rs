@@ -3,6 +3,7 @@
 //! specular. See docs/architecture.md for how the stages fit together.
 
 pub mod compare;
+pub mod conformance;
 pub mod figures;
 pub mod io;
 pub mod math;

@@ -192,3 +192,16 @@ fn golden_pcf_shadow_lookup() {
     .unwrap();
     check("pcf_shadow", &fb);
 }
+
+/// The conformance kit's unclamped-colour case: vertex colours up to 1.9, halved in the
+/// fragment shader. A pipeline that clamps the varying draws this at most half bright.
+#[test]
+fn golden_unclamped_vertex_color() {
+    let (case, _) = prtref::conformance::cases::all()
+        .into_iter()
+        .find(|(c, _)| c.rule == "fig8.unclamped_vertex_color")
+        .expect("the kit has the case");
+    let img = prtref::conformance::draw(&case, std::path::Path::new("."), None).unwrap();
+    assert!(img.pixels().any(|p| p.0[..3].iter().any(|&c| c > 200)), "colours above 1 survived to the write");
+    common::golden("unclamped_vertex_color", &img);
+}

@@ -394,4 +394,33 @@ fn exported_bundle_re_renders_to_the_same_bytes() {
         serde_json::from_str(&std::fs::read_to_string(out.join("frames.json")).unwrap()).unwrap();
     assert_eq!(fj[0]["view"].as_array().unwrap().len(), 16);
     assert!(fj[0]["shadow"]["light_projection"].is_array());
+    // Every mip level ships, down to 1×1, each the rounded mean of the four texels above it
+    // (docs/formats.md: the rule recomputed here from the files alone).
+    let oj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("objects.json")).unwrap()).unwrap();
+    let shelf = oj.as_array().unwrap().iter().find(|o| o["name"] == "shelf").unwrap();
+    assert!(shelf.get("shininess").is_none(), "Fig. 9 does not read a shininess");
+    let levels = shelf["texture_levels"].as_u64().unwrap() as usize;
+    let level = |k: usize| {
+        let f = if k == 0 { "shelf.texture.png".to_string() } else { format!("shelf.texture.mip{k}.png") };
+        assert!(files.contains_key(&format!("objects/{f}")), "{f} is not in the bundle");
+        image::open(out.join("objects").join(f)).unwrap().to_rgba8()
+    };
+    let mut prev = level(0);
+    assert!(levels > 1 && levels == 1 + prev.width().max(prev.height()).ilog2() as usize);
+    for k in 1..levels {
+        let l = level(k);
+        assert_eq!(l.dimensions(), ((prev.width() / 2).max(1), (prev.height() / 2).max(1)));
+        for (i, j, p) in l.enumerate_pixels() {
+            for c in 0..4 {
+                // Rows are top first in the file; the 2×2 block is the same one either way
+                // for even sizes.
+                let at = |x: u32, y: u32| prev.get_pixel(x.min(prev.width() - 1), y.min(prev.height() - 1)).0[c] as u32;
+                let sum = at(2 * i, 2 * j) + at(2 * i + 1, 2 * j) + at(2 * i, 2 * j + 1) + at(2 * i + 1, 2 * j + 1);
+                let want = (sum as f64 / 4.0).round_ties_even() as u8;
+                assert_eq!(p.0[c], want, "level {k} texel ({i}, {j}) channel {c}");
+            }
+        }
+        prev = l;
+    }
 }

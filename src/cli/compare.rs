@@ -20,7 +20,9 @@ pub struct CompareArgs {
     /// How many bad pixels are allowed.
     #[arg(long, default_value_t = 0)]
     pub max_bad_pixels: usize,
-    /// Background colour R,G,B (0–255) for coverage, when the images have no alpha.
+    /// Background colour for coverage when the images have no alpha: R,G,B as 8-bit levels
+    /// (0–255), or as the scene's floats in [0, 1] (any component with a '.'), which are
+    /// rounded to levels as the image writer rounds them (ties to even).
     #[arg(long, value_name = "R,G,B")]
     pub background: Option<String>,
     /// Heat-map gain (error levels × gain / 255 on the ramp).
@@ -36,13 +38,7 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
     }
     let background = match &a.background {
         None => None,
-        Some(s) => {
-            let parts: Vec<Result<u8, _>> = s.split(',').map(|p| p.trim().parse::<u8>()).collect();
-            match parts.as_slice() {
-                [Ok(r), Ok(g), Ok(b)] => Some([*r, *g, *b]),
-                _ => return Err(Failure::Usage(format!("--background '{s}' is not R,G,B in 0..=255"))),
-            }
-        }
+        Some(s) => Some(compare::parse_background(s).map_err(Failure::Usage)?),
     };
     let im = compare::load(&a.a, &a.b).map_err(Failure::Usage)?;
     let r = compare::compare(&im, a.tolerance, background);

@@ -1,6 +1,7 @@
 //! Argument parsing (clap derive) and dispatch to the pipeline stages.
 
 mod compare;
+mod conformance;
 mod figures;
 mod precompute;
 mod render;
@@ -30,6 +31,9 @@ pub enum Command {
     /// Compare two images (PSNR, RMSE, bad pixels, coverage, heat map): exit 0 within
     /// tolerance, 1 over it, 2 on bad input.
     Compare(compare::CompareArgs),
+    /// The conformance kit: one small case per rule with its reference and tolerance
+    /// (--out), and the per-rule check of a backend's images (--check): exit 0, 1 or 2.
+    Conformance(conformance::ConformanceArgs),
     /// The default demo: precompute (cached) and render models/demo.toml, frames and figures.
     Demo(figures::DemoArgs),
     /// The paper's figures 6, 10, 11 and 12 as labelled sheets (skipped where a mesh is absent).
@@ -63,6 +67,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Render(a) => render::run(a),
         Command::Demo(a) => figures::demo(a),
         Command::Compare(a) => compare::run(a),
+        Command::Conformance(a) => conformance::run(a),
         Command::Export(a) => render::export(a),
         Command::Figures(a) => figures::figures(a),
         Command::Report(a) => report::run(a),

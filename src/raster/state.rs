@@ -6,7 +6,8 @@ use super::lanes::F32x4;
 
 /// glDepthFunc / glStencilFunc comparisons. For depth, `incoming OP stored` passes; for
 /// stencil, `(ref & mask) OP (stored & mask)` passes (GL's order of operands).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum CompareFunc {
     Never,
     Less,
@@ -52,7 +53,8 @@ impl CompareFunc {
 }
 
 /// glStencilOp operations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum StencilOp {
     Keep,
     Zero,
@@ -83,7 +85,7 @@ impl StencilOp {
 }
 
 /// One face's stencil state (glStencilFuncSeparate + glStencilOpSeparate + glStencilMaskSeparate).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct StencilFace {
     pub func: CompareFunc,
     pub reference: u8,
@@ -126,7 +128,8 @@ impl StencilFace {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum CullFace {
     None,
     Front,
@@ -134,13 +137,15 @@ pub enum CullFace {
     FrontAndBack,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum FrontFace {
     Ccw,
     Cw,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum PolygonMode {
     Fill,
     Line,
@@ -149,7 +154,7 @@ pub enum PolygonMode {
 /// glPolygonOffset: o = m·factor + r·units, m the primitive's maximum depth slope
 /// max(|∂z/∂x|, |∂z/∂y|) in window space, r = 2^(e − 23) for the float depth buffer, e the
 /// exponent of the largest |z| of the primitive (GL 4.6 §14.6.5 for floating-point depth).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PolygonOffset {
     pub factor: f32,
     pub units: f32,

@@ -10,12 +10,24 @@
 //!   approximation); magnification when λ ≤ 0.
 //! - Mipmaps: level k+1 has size max(1, ⌊size/2⌋) and each texel is the mean of the 2×2 texels
 //!   below it (indices clamped), so for odd sizes the last row/column of the finer level is not
-//!   used. RGBA8 levels are rounded back to 8 bits, as glGenerateMipmap stores them.
+//!   used. RGBA8 levels are the exact mean of the four 8-bit values rounded to nearest, ties to
+//!   even (`mean4_u8`); R32F levels (¼ of the f32 sum).
 //! - Shadow lookups with q = 0 or non-finite coordinates return 1 (unshadowed).
 
 use super::state::CompareFunc;
 use super::target::{Framebuffer, TILE, TILE_PIXELS};
 use super::window::floor_i64;
+
+/// The size of the mip level below a w×h level: max(1, ⌊w/2⌋) × max(1, ⌊h/2⌋).
+pub fn mip_size(w: usize, h: usize) -> (usize, usize) {
+    ((w / 2).max(1), (h / 2).max(1))
+}
+
+/// The mean of four 8-bit values from their sum, rounded to nearest with ties to even.
+pub fn mean4_u8(sum: u32) -> u8 {
+    let (q, r) = (sum / 4, sum % 4);
+    (q + (r > 2 || (r == 2 && q % 2 == 1)) as u32) as u8
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -60,13 +72,15 @@ pub struct Texture {
     pub levels: Vec<Level>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum Wrap {
     Repeat,
     ClampToEdge,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum Filter {
     Nearest,
     Linear,
@@ -289,22 +303,24 @@ impl Texture {
             if !mipmaps || (prev.width == 1 && prev.height == 1) {
                 break;
             }
-            let (w, h) = ((prev.width / 2).max(1), (prev.height / 2).max(1));
+            let (w, h) = mip_size(prev.width, prev.height);
             let mut texels = Vec::with_capacity(w * h);
             for j in 0..h {
                 for i in 0..w {
                     let (i0, i1) = ((2 * i).min(prev.width - 1), (2 * i + 1).min(prev.width - 1));
                     let (j0, j1) = ((2 * j).min(prev.height - 1), (2 * j + 1).min(prev.height - 1));
+                    let four = [prev.texel(i0, j0), prev.texel(i1, j0), prev.texel(i0, j1), prev.texel(i1, j1)];
                     let mut c = [0.0f32; 4];
                     for k in 0..4 {
-                        let s = prev.texel(i0, j0)[k]
-                            + prev.texel(i1, j0)[k]
-                            + prev.texel(i0, j1)[k]
-                            + prev.texel(i1, j1)[k];
-                        c[k] = s * 0.25;
-                        if format == Format::Rgba8 {
-                            c[k] = super::target::unorm8(c[k]) as f32 / 255.0;
-                        }
+                        c[k] = match format {
+                            // The exact mean of four 8-bit values, rounded to nearest, ties to
+                            // even: an integer rule a backend can reproduce bit for bit.
+                            Format::Rgba8 => {
+                                let sum: u32 = four.iter().map(|t| super::target::unorm8(t[k]) as u32).sum();
+                                mean4_u8(sum) as f32 / 255.0
+                            }
+                            Format::R32F => (four[0][k] + four[1][k] + four[2][k] + four[3][k]) * 0.25,
+                        };
                     }
                     texels.push(c);
                 }
@@ -317,6 +333,40 @@ impl Texture {
             levels.push(Level { width: w, height: h, data });
         }
         Texture { format, levels }
+    }
+
+    /// An RGBA8 texture from every level given (glTexImage2D per level): level k + 1 must be
+    /// `mip_size` of level k, down to 1×1. What a bundle's shipped chain loads through, and how
+    /// a level can differ from the box filter (the conformance kit's coloured levels).
+    pub fn rgba8_levels(levels: &[(usize, usize, Vec<[u8; 4]>)]) -> Result<Texture, String> {
+        let mut out = vec![];
+        for (k, (w, h, texels)) in levels.iter().enumerate() {
+            check_size(*w, *h, texels.len()).map_err(|e| format!("level {k}: {e}"))?;
+            if let Some(prev) = out.last().map(|l: &Level| (l.width, l.height))
+                && mip_size(prev.0, prev.1) != (*w, *h)
+            {
+                let want = mip_size(prev.0, prev.1);
+                return Err(format!("level {k} is {w}×{h}, expected {}×{}", want.0, want.1));
+            }
+            out.push(Level {
+                width: *w,
+                height: *h,
+                data: Texels::Rgba(texels.iter().map(|p| p.map(|c| c as f32 / 255.0)).collect()),
+            });
+        }
+        match out.last() {
+            None => Err("no levels".into()),
+            Some(l) if out.len() > 1 && (l.width, l.height) != (1, 1) => {
+                Err(format!("the chain stops at {}×{}; a mipmapped texture goes down to 1×1", l.width, l.height))
+            }
+            _ => Ok(Texture { format: Format::Rgba8, levels: out }),
+        }
+    }
+
+    /// Level k's texels as RGBA8, row 0 at t = 0.
+    pub fn level_rgba8(&self, k: usize) -> Vec<[u8; 4]> {
+        let l = &self.levels[k];
+        (0..l.height).flat_map(|j| (0..l.width).map(move |i| l.texel(i, j).map(super::target::unorm8))).collect()
     }
 
     pub fn width(&self) -> usize {
@@ -374,7 +424,7 @@ impl Texture {
         }
     }
 
-    /// shadow2DProj: compares clamp(r/q, 0, 1) with the stored depth at (s/q, t/q) using the
+    /// shadow2DProj: compares r/q (unclamped: a float depth texture) with the stored depth at (s/q, t/q) using the
     /// sampler's compare function (level 0); NEAREST gives 0 or 1, LINEAR weights the four
     /// comparison results bilinearly (PCF) with 8-bit weights.
     pub fn shadow_proj(&self, s: &Sampler, stpq: [f32; 4]) -> f32 {
@@ -383,7 +433,9 @@ impl Texture {
             return 1.0;
         }
         let uv = [stpq[0] / q, stpq[1] / q];
-        let reference = (stpq[2] / q).clamp(0.0, 1.0);
+        // Not clamped: GL clamps the reference only for fixed-point depth formats (§8.23.1);
+        // a float depth texture compares r/q as it is.
+        let reference = stpq[2] / q;
         let base = &self.levels[0];
         // One comparison per texel, chosen once per lookup rather than once per texel.
         match s.compare.unwrap_or(CompareFunc::LessEqual) {
@@ -661,7 +713,7 @@ impl Level {
             // coordinates) each quotient is its dividend, bit for bit, without the divisions.
             let unit_q = _mm_movemask_ps(_mm_cmpeq_ps(q, one)) == 0xf;
             let over_q = |x: __m128| if unit_q { x } else { _mm_div_ps(x, q) };
-            let reference = _mm_min_ps(_mm_max_ps(over_q(r), zero), one);
+            let reference = over_q(r);
             // Each axis: the footprint's first texel index ⌊x⌋ (x = coordinate·size − 0.5) and
             // its 8-bit weight, then both indices (⌊x⌋ and ⌊x⌋ + 1) clamped to the edge. The
             // clamps run on the i32 floors with 16-bit max/min: every value lies in
@@ -782,7 +834,7 @@ impl Level {
             let c = [stpq[0][l], stpq[1][l], stpq[2][l], stpq[3][l]];
             let q = c[3];
             valid[l] = q != 0.0 && c[0].is_finite() && c[1].is_finite() && c[2].is_finite() && q.is_finite();
-            reference[l] = (c[2] / q).clamp(0.0, 1.0);
+            reference[l] = c[2] / q;
             // scaled(u, n) − 0.5, clamped: NaN gives scaled's 0 − 0.5; ±∞ and all beyond
             // ±1e15 land on the same clamp bound as scaled's ±1e15 would.
             let coord = |u: f32, n: usize| {
@@ -907,6 +959,37 @@ mod tests {
     }
 
     #[test]
+    fn mip_means_round_to_nearest_even() {
+        for sum in 0..=1020u32 {
+            assert_eq!(mean4_u8(sum) as f64, (sum as f64 / 4.0).round_ties_even(), "sum {sum}");
+        }
+        // (1, 2, 2, 1) → 1.5 → 2; (0, 1, 1, 1) → 0.75 → 1; (2, 3, 3, 2) → 2.5 → 2.
+        let t = Texture::rgba8(2, 2, &[[1, 0, 2, 255], [2, 1, 3, 255], [2, 1, 3, 255], [1, 1, 2, 255]], true).unwrap();
+        assert_eq!(t.level_rgba8(1), vec![[2, 1, 2, 255]]);
+    }
+
+    #[test]
+    fn explicit_levels_load_and_are_checked() {
+        let t = checker();
+        let levels: Vec<_> =
+            (0..t.levels.len()).map(|k| (t.levels[k].width, t.levels[k].height, t.level_rgba8(k))).collect();
+        let u = Texture::rgba8_levels(&levels).unwrap();
+        for k in 0..t.levels.len() {
+            assert_eq!(u.level_rgba8(k), t.level_rgba8(k));
+        }
+        let mut short = levels.clone();
+        short.pop();
+        assert!(Texture::rgba8_levels(&short).unwrap_err().contains("stops at 2×1"));
+        let mut wrong = levels.clone();
+        wrong[1] = (3, 1, vec![[0; 4]; 3]);
+        assert!(Texture::rgba8_levels(&wrong).unwrap_err().contains("level 1 is 3×1, expected 2×1"));
+    }
+
+    fn l_filter() -> Sampler {
+        Sampler::shadow(Filter::Linear)
+    }
+
+    #[test]
     fn shadow_compare() {
         // Depths 0.2 | 0.8 side by side.
         let t = Texture::r32f(2, 1, &[0.2, 0.8], false).unwrap();
@@ -915,7 +998,12 @@ mod tests {
         assert_eq!(t.shadow_proj(&n, [0.75, 0.5, 0.5, 1.0]), 1.0); // 0.5 ≤ 0.8: lit
         assert_eq!(t.shadow_proj(&n, [1.5, 1.0, 1.0, 2.0]), 1.0); // divided by q
         assert_eq!(t.shadow_proj(&n, [0.25, 0.5, 0.2, 1.0]), 1.0); // LEQUAL: equal is lit
-        assert_eq!(t.shadow_proj(&n, [0.25, 0.5, -3.0, 1.0]), 1.0); // reference clamped to 0
+        assert_eq!(t.shadow_proj(&n, [0.25, 0.5, -3.0, 1.0]), 1.0); // −3 ≤ 0.2
+        // Float depth: the reference is not clamped, so r/q > 1 fails LEQUAL even against 1.0.
+        let far = Texture::r32f(1, 1, &[1.0], false).unwrap();
+        assert_eq!(far.shadow_proj(&n, [0.5, 0.5, 1.25, 1.0]), 0.0);
+        assert_eq!(far.shadow_proj(&n, [0.5, 0.5, 1.0, 1.0]), 1.0);
+        assert_eq!(far.shadow_proj(&l_filter(), [0.5, 0.5, 1.25, 1.0]), 0.0);
         let l = Sampler::shadow(Filter::Linear);
         // Centre between the texels: half lit.
         assert_eq!(t.shadow_proj(&l, [0.5, 0.5, 0.5, 1.0]), 0.5);

@@ -3,7 +3,8 @@
 //!
 //! Layout: `objects.json` (each object's flags and material), `objects/NAME.{positions,normals,
 //! uvs,indices,transfer}.npy` and `objects/NAME.ply` (the renderer's vertices: split at UV seams,
-//! f32, world space, 16 SH transfer coefficients each), `objects/NAME.texture.png`,
+//! f32, world space, 16 SH transfer coefficients each), `objects/NAME.texture.png` and
+//! `NAME.texture.mipK.png` (every mip level, as the sampler reads them),
 //! `frames.json` (per frame every uniform of Fig. 8/9 and the shadow pass: column-major GL
 //! matrices, the light's SH, its directions), `frames/frame_NNN.png` and `.exr` (our reference
 //! images), and `bundle.json` (prtref's version, the scene file, the SHA-256 of every file).
@@ -79,16 +80,11 @@ pub fn export(r: &Renderer, frames: usize, dir: &Path) -> Result<Vec<String>, St
             files.push(format!("objects/{}.{ext}", o.name));
         }
         if let Some(t) = &d.texture {
-            let l = &t.levels[0];
-            let mut img = image::RgbaImage::new(l.width as u32, l.height as u32);
-            for j in 0..l.height {
-                for i in 0..l.width {
-                    let c = l.texel(i, j).map(crate::raster::target::unorm8);
-                    img.put_pixel(i as u32, (l.height - 1 - j) as u32, image::Rgba(c));
-                }
+            for k in 0..t.levels.len() {
+                let file = texture_file(&o.name, k);
+                crate::io::write_png_atomic(&level_image(t, k), &base.join(&file))?;
+                files.push(format!("objects/{file}"));
             }
-            crate::io::write_png_atomic(&img, &base.join(format!("{}.texture.png", o.name)))?;
-            files.push(format!("objects/{}.texture.png", o.name));
         }
     }
     write_json(&dir.join("objects.json"), &objs)?;
@@ -124,6 +120,37 @@ pub fn export(r: &Renderer, frames: usize, dir: &Path) -> Result<Vec<String>, St
     Ok(files)
 }
 
+/// Mip level k's file in `objects/`: level 0 is `NAME.texture.png`, level k `NAME.texture.mipK.png`.
+fn texture_file(name: &str, k: usize) -> String {
+    if k == 0 { format!("{name}.texture.png") } else { format!("{name}.texture.mip{k}.png") }
+}
+
+/// Level k as an 8-bit image, top row first (the file's top row is t = 1).
+fn level_image(t: &Texture, k: usize) -> image::RgbaImage {
+    let (w, h) = (t.levels[k].width, t.levels[k].height);
+    let texels = t.level_rgba8(k);
+    image::RgbaImage::from_fn(w as u32, h as u32, |i, j| image::Rgba(texels[(h - 1 - j as usize) * w + i as usize]))
+}
+
+/// Every shipped level of an object's texture; a bundle that shipped level 0 alone gets the
+/// box-filtered chain of docs/raster.md §Textures.
+fn load_texture(base: &Path, o: &ObjectInputs) -> Result<Texture, String> {
+    if o.texture_levels <= 1 {
+        return Texture::load_rgba8(&base.join(texture_file(&o.name, 0)), true);
+    }
+    let mut levels = vec![];
+    for k in 0..o.texture_levels {
+        let path = base.join(texture_file(&o.name, k));
+        let img =
+            image::open(&path).map_err(|e| format!("{}: cannot read texture level: {e}", path.display()))?.to_rgba8();
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let texels =
+            (0..h).rev().flat_map(|j| (0..w).map(move |i| (i, j))).map(|(i, j)| img.get_pixel(i as u32, j as u32).0);
+        levels.push((w, h, texels.collect()));
+    }
+    Texture::rgba8_levels(&levels).map_err(|e| format!("{}: object '{}': texture: {e}", base.display(), o.name))
+}
+
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
@@ -156,11 +183,7 @@ pub fn render_bundle(dir: &Path) -> Result<Vec<Framebuffer>, String> {
                 }
             })
             .collect();
-        let texture = if o.texture {
-            Some(Texture::load_rgba8(&base.join(format!("{}.texture.png", o.name)), true)?)
-        } else {
-            None
-        };
+        let texture = if o.texture { Some(load_texture(&base, o)?) } else { None };
         draws.push(DrawObject { vertices, indices, texture });
     }
     let frames: Vec<FrameInputs> = read_json(&dir.join("frames.json"))?;

@@ -49,7 +49,9 @@ pub struct FrameInputs {
     pub shadow: Option<ShadowInputs>,
 }
 
-/// An object's draw flags and material, as an exported bundle stores them.
+/// An object's draw flags and material, as an exported bundle stores them: the uniforms of
+/// Fig. 8/9 (docs/backends.md §Inputs maps each). The material's shininess is not among them:
+/// Fig. 9's exponent is the constant 64 (the fixed-function looks use the scene's shininess).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ObjectInputs {
     pub name: String,
@@ -58,9 +60,12 @@ pub struct ObjectInputs {
     pub specular: bool,
     pub casts_shadow: bool,
     pub texture: bool,
+    /// How many mip levels the bundle ships (`objects/NAME.texture.png` is level 0, then
+    /// `NAME.texture.mipK.png`); 0 in bundles that shipped level 0 alone.
+    #[serde(default)]
+    pub texture_levels: usize,
     pub diffuse: [f32; 3],
     pub specular_color: [f32; 3],
-    pub shininess: f32,
 }
 
 /// Draws one hybrid frame from its inputs: the shadow pass when `inputs.shadow` is set (casters
@@ -385,9 +390,9 @@ impl<'a> Renderer<'a> {
                     specular: p.specular && specular,
                     casts_shadow: o.casts_shadow && self.plan.casters.contains(&p.index),
                     texture: p.texture,
+                    texture_levels: self.objects[p.index].texture.as_ref().map_or(0, |t| t.levels.len()),
                     diffuse: o.material.diffuse,
                     specular_color: o.material.specular,
-                    shininess: o.material.shininess,
                 }
             })
             .collect()
