@@ -1,4 +1,4 @@
-//! The paper's figures as labelled PNG sheets (Fig. 6, 10, 11, 12), laid out with tiny-skia and
+//! The paper's figures as labelled PNG sheets (Fig. 6, 10, 11, 12, and Fig. 9's branches), laid out with tiny-skia and
 //! lettered by `text::draw_text`.
 
 use crate::io::FramebufferImages;
@@ -67,6 +67,17 @@ pub const FIGURES: &[FigureSpec] = &[
         scene: "boxes.toml",
         title: "Fig. 6  Gouraud vs Phong shading",
         panels: &[("Gouraud (per vertex)", Mode::FixedFunction), ("Phong (per pixel)", Mode::FixedFunctionPhong)],
+        size: (480, 270),
+    },
+    FigureSpec {
+        file: "fig09_branches.png",
+        scene: "branches.toml",
+        title: "Fig. 9's branches: SHL, + specular, + shadow map",
+        panels: &[
+            ("SHL only", Mode::ShlOnly),
+            ("SHL + specular", Mode::ShlSpecular),
+            ("hybrid (Fig. 9)", Mode::Hybrid),
+        ],
         size: (480, 270),
     },
     FigureSpec {

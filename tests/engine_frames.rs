@@ -1,5 +1,5 @@
 //! Whole frames: `prtref render --raster spec` writes the same PNG and EXR bytes as the fast
-//! engine for the shipped demo and bookshelf scenes, and for the car and the heads where the
+//! engine for the shipped demo, bookshelf and branches scenes, and for the car and the heads where the
 //! shared meshes are found (PRTREF_MODEL_PATH, else ../shared/models; skipped otherwise);
 //! `prtref precompute --raster spec` writes the same `.prt` bytes as the fast engine.
 
@@ -57,8 +57,8 @@ fn same_frames(scene: &Path, size: &str, dir: &Path, models: Option<&Path>) {
 }
 
 #[test]
-fn demo_and_bookshelf_frames_are_the_same_bytes_from_both_engines() {
-    for (name, size) in [("demo", "320x180"), ("bookshelf", "160x160")] {
+fn shipped_scene_frames_are_the_same_bytes_from_both_engines() {
+    for (name, size) in [("demo", "320x180"), ("bookshelf", "160x160"), ("branches", "320x180")] {
         same_frames(&root().join(format!("models/{name}.toml")), size, &temp_dir(name), None);
     }
 }

@@ -282,14 +282,68 @@ fn demo_and_figures_commands() {
 /// Golden images of the shipped generated scenes at a small size (byte-exact;
 /// PRTREF_BLESS=1 regenerates them).
 #[test]
-fn golden_bookshelf_and_demo() {
+fn golden_bookshelf_demo_and_branches() {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    for (name, w, h) in [("bookshelf", 64usize, 64usize), ("demo", 128, 72)] {
+    for (name, w, h) in [("bookshelf", 64usize, 64usize), ("demo", 128, 72), ("branches", 128, 72)] {
         let s = Scene::load(&models.join(format!("{name}.toml"))).unwrap();
         let (transfer, _) = render::load_or_precompute(&s, &temp_dir(&format!("golden-{name}"))).unwrap();
         let fb = Renderer::new(&s, &transfer, w, h).unwrap().render(0).0;
         common::golden(&format!("render_{name}"), &fb.to_image());
     }
+}
+
+/// models/branches.toml draws every branch of Fig. 9 in one frame: each combination of its
+/// flags on some object, vertex colours above 1 on a textured object, and specular both shown
+/// where lit and suppressed where the shadow map shadows it.
+#[test]
+fn branches_scene_shows_every_branch_of_fig9() {
+    use prtref::render::frame::Mode;
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let s = Scene::load(&models.join("branches.toml")).unwrap();
+    let (transfer, _) = render::load_or_precompute(&s, &temp_dir("branches")).unwrap();
+    let r = Renderer::new(&s, &transfer, 320, 180).unwrap();
+    let flags: Vec<(bool, bool, bool, bool)> =
+        r.plan.objects.iter().map(|p| (p.sh, p.texture, p.shadow_lookup, p.specular)).collect();
+    for want in [
+        (true, true, true, true),     // textured, shadow-mapped, specular
+        (true, false, true, true),    // untextured, shadow-mapped, specular
+        (true, false, false, true),   // specular, not shadow-mapped
+        (true, false, true, false),   // shadow-mapped, matte
+        (false, false, false, false), // no SH (Lambert), matte, not shadow-mapped
+    ] {
+        assert!(flags.contains(&want), "no object with (sh, texture, shadow, specular) = {want:?}: {flags:?}");
+    }
+    // vertexColor = (light SH · vertex SH) × diffuse above 1 on the textured object.
+    let inputs = r.frame_inputs(0, true);
+    let shelf = r.plan.objects.iter().position(|p| p.texture).unwrap();
+    let diffuse = s.objects[shelf].material.diffuse;
+    let brightest = r.objects[shelf]
+        .vertices
+        .iter()
+        .flat_map(|v| (0..3).map(move |c| (c, v)))
+        .map(|(c, v)| inputs.light_sh[c].iter().zip(&v.sh).map(|(a, b)| a * b).sum::<f32>() * diffuse[c])
+        .fold(0.0f32, f32::max);
+    assert!(brightest > 1.0, "the shelf's brightest vertex colour is {brightest}");
+    // Highlights: pixels the specular term brightens by over 24 levels (SHL + specular against
+    // SHL only). Where the shadow map leaves them lit the hybrid frame has them exactly; where
+    // it shadows them they are gone.
+    let img = |m: Mode| r.render_mode(0, m).0.read_rgba8();
+    let (shl, spec, hybrid) = (img(Mode::ShlOnly), img(Mode::ShlSpecular), img(Mode::Hybrid));
+    let (mut lit, mut suppressed) = (0, 0);
+    for i in 0..shl.len() {
+        let gain = (0..3).map(|c| spec[i][c] as i32 - shl[i][c] as i32).max().unwrap();
+        if gain > 24 {
+            if hybrid[i] == spec[i] {
+                lit += 1;
+            } else if (0..3).all(|c| (hybrid[i][c] as i32) < spec[i][c] as i32 - 24) {
+                suppressed += 1;
+            }
+        }
+    }
+    eprintln!(
+        "branches at 320×180: highlight pixels lit {lit}, suppressed in shadow {suppressed}; brightest shelf vertex colour {brightest}"
+    );
+    assert!(lit > 20 && suppressed > 20, "highlight pixels lit {lit}, suppressed in shadow {suppressed}");
 }
 
 /// The demo scene (SH, PCF shadow map, specular, the bookshelf's texture) gives the same
