@@ -179,6 +179,27 @@ pub fn compare(im: &Images, tolerance: f64, background: Option<[u8; 3]>) -> Repo
     }
 }
 
+/// Pixels over `tolerance` split by an edge mask (nonzero = a silhouette or crease pixel, as
+/// `prtref export` writes `frames/frame_NNN.edges.png`): (interior, edge) counts. The mask must
+/// have the images' size.
+pub fn split_by_mask(im: &Images, tolerance: f64, mask: &image::GrayImage) -> Result<(usize, usize), String> {
+    if mask.dimensions() != im.a.dimensions() {
+        let (w, h) = mask.dimensions();
+        return Err(format!("the edge mask is {w}×{h} but the images are {}×{}", im.a.width(), im.a.height()));
+    }
+    let (mut interior, mut edge) = (0, 0);
+    for (i, m) in mask.as_raw().iter().enumerate() {
+        if im.error(i) > tolerance {
+            if *m == 0 {
+                interior += 1;
+            } else {
+                edge += 1;
+            }
+        }
+    }
+    Ok((interior, edge))
+}
+
 /// The heat map: each pixel's error × `gain` on a black → red → yellow → white ramp.
 pub fn heat_map(im: &Images, gain: f64) -> image::RgbaImage {
     let mut out = image::RgbaImage::new(im.a.width(), im.a.height());
@@ -249,6 +270,18 @@ mod tests {
     /// 8-bit inputs differing by exactly 1 or 2 levels in one channel, at every base level:
     /// a 1-level pair is never over 1, a 2-level pair always over 1 and never over 2 (in
     /// f32 units of c/255 some exact 1-level pairs came out 1.0000001 levels).
+    #[test]
+    fn an_edge_mask_splits_the_bad_pixels() {
+        let a = image::RgbaImage::from_fn(4, 1, |x, _| image::Rgba([10 * x as u8, 0, 0, 255]));
+        let b = image::RgbaImage::from_pixel(4, 1, image::Rgba([0, 0, 0, 255]));
+        let im = Images::from_rgba8(a, b);
+        // Errors 0, 10, 20, 30; the mask marks pixels 2 and 3.
+        let mask = image::GrayImage::from_fn(4, 1, |x, _| image::Luma([if x >= 2 { 128 } else { 0 }]));
+        assert_eq!(split_by_mask(&im, 5.0, &mask), Ok((1, 2)));
+        assert_eq!(split_by_mask(&im, 25.0, &mask), Ok((0, 1)));
+        assert!(split_by_mask(&im, 5.0, &image::GrayImage::new(2, 2)).unwrap_err().contains("2×2"));
+    }
+
     #[test]
     fn backgrounds_parse_as_levels_or_as_scene_floats() {
         assert_eq!(parse_background("10, 20,30"), Ok([10, 20, 30]));

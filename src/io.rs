@@ -29,8 +29,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     })
 }
 
-/// Encodes an RGBA8 image as PNG and writes it atomically.
-pub fn write_png_atomic(img: &image::RgbaImage, path: &Path) -> Result<(), String> {
+/// Encodes an image (RGBA8, or the 8-bit grey of an edge mask) as PNG and writes it atomically.
+pub fn write_png_atomic<P>(img: &image::ImageBuffer<P, Vec<P::Subpixel>>, path: &Path) -> Result<(), String>
+where
+    P: image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
         .map_err(|e| format!("{}: cannot encode PNG: {e}", path.display()))?;

@@ -346,6 +346,52 @@ fn branches_scene_shows_every_branch_of_fig9() {
     assert!(lit > 20 && suppressed > 20, "highlight pixels lit {lit}, suppressed in shadow {suppressed}");
 }
 
+/// The edge mask holds every pixel that a shift of the whole frame by a sub-pixel step or two
+/// (what another rasterizer's snapping and depth rounding amount to) changes by more than 8
+/// levels.
+#[test]
+fn edge_masks_hold_what_a_sub_pixel_shift_changes() {
+    use prtref::render::frame::{DrawObject, ObjectInputs, draw_hybrid};
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    for (name, w, h) in [("bookshelf", 240usize, 240usize), ("branches", 320, 180)] {
+        let s = Scene::load(&models.join(format!("{name}.toml"))).unwrap();
+        let (transfer, _) = render::load_or_precompute(&s, &temp_dir(&format!("edges-{name}"))).unwrap();
+        let r = Renderer::new(&s, &transfer, w, h).unwrap();
+        let inputs = r.frame_inputs(0, true);
+        let pairs: Vec<(ObjectInputs, &DrawObject)> = r.object_inputs(true).into_iter().zip(&r.objects).collect();
+        let reference = draw_hybrid(&inputs, &pairs).0.to_image();
+        let mask = render::edges::edge_mask(&inputs, &pairs, &reference);
+        let (mut edges, mut creases, mut changed) = (0, 0, 0);
+        for p in mask.pixels() {
+            edges += (p.0[0] != 0) as usize;
+            creases += (p.0[0] == render::edges::CREASE) as usize;
+        }
+        // Shifts of 1/256 px (one sub-pixel step) and 3/512 px, right and up, left and up.
+        for (dx, dy) in [(1.0 / 256.0, 1.0 / 256.0), (-3.0 / 512.0, 1.0 / 512.0)] {
+            let mut shifted = inputs.clone();
+            let t = glam::DMat4::from_translation(glam::DVec3::new(2.0 * dx / w as f64, 2.0 * dy / h as f64, 0.0));
+            shifted.projection = (t * glam::DMat4::from_cols_array(&inputs.projection)).to_cols_array();
+            let other = draw_hybrid(&shifted, &pairs).0.to_image();
+            for (i, (a, b)) in reference.pixels().zip(other.pixels()).enumerate() {
+                let e = (0..3).map(|c| a.0[c].abs_diff(b.0[c])).max().unwrap();
+                if e > 8 {
+                    changed += 1;
+                    let (x, y) = (i % w, i / w);
+                    assert_ne!(
+                        mask.get_pixel(x as u32, y as u32).0[0],
+                        0,
+                        "{name}: pixel ({x}, {y}) changed by {e} levels outside the mask"
+                    );
+                }
+            }
+        }
+        eprintln!(
+            "{name} {w}×{h}: mask {edges} pixels ({creases} crease), {changed} pixel changes over 8 levels, all inside"
+        );
+        assert!(creases > 0 && changed > 0 && edges < w * h / 3, "{name}: {edges} {creases} {changed}");
+    }
+}
+
 /// The demo scene (SH, PCF shadow map, specular, the bookshelf's texture) gives the same
 /// frame, 8-bit and float, with the inner loops in each instruction set the CPU has: AVX-512,
 /// AVX2 and the baseline (raster::isa).
@@ -438,7 +484,10 @@ fn exported_bundle_re_renders_to_the_same_bytes() {
         files.contains_key("frames.json")
             && files.contains_key("objects/knot.ply")
             && files.contains_key("objects/shelf.texture.png")
+            && files.contains_key("frames/frame_001.edges.png")
     );
+    let mask = image::open(out.join("frames/frame_000.edges.png")).unwrap();
+    assert_eq!((mask.color(), mask.width(), mask.height()), (image::ColorType::L8, 96, 54));
     for (f, h) in files {
         let got: String =
             sha2::Sha256::digest(std::fs::read(out.join(f)).unwrap()).iter().map(|b| format!("{b:02x}")).collect();

@@ -25,6 +25,10 @@ pub struct CompareArgs {
     /// rounded to levels as the image writer rounds them (ties to even).
     #[arg(long, value_name = "R,G,B")]
     pub background: Option<String>,
+    /// An edge mask (`prtref export`'s frames/frame_NNN.edges.png): pixels it marks (nonzero:
+    /// silhouettes and creases) are counted apart and not against --max-bad-pixels.
+    #[arg(long, value_name = "MASK.png")]
+    pub edge_mask: Option<PathBuf>,
     /// Heat-map gain (error levels × gain / 255 on the ramp).
     #[arg(long, default_value_t = 16.0)]
     pub gain: f64,
@@ -42,12 +46,35 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
     };
     let im = compare::load(&a.a, &a.b).map_err(Failure::Usage)?;
     let r = compare::compare(&im, a.tolerance, background);
+    let split = match &a.edge_mask {
+        None => None,
+        Some(p) => {
+            let mask = image::open(p)
+                .map_err(|e| Failure::Usage(format!("{}: cannot read the edge mask: {e}", p.display())))?
+                .to_luma8();
+            Some(
+                compare::split_by_mask(&im, a.tolerance, &mask)
+                    .map_err(|e| Failure::Usage(format!("{}: {e}", p.display())))?,
+            )
+        }
+    };
+    // With a mask, only interior pixels count against the allowance.
+    let counted = split.map_or(r.over_tolerance, |(interior, _)| interior);
     if let Some(d) = &a.diff {
         prtref::io::write_png_atomic(&compare::heat_map(&im, a.gain), d).map_err(Failure::Run)?;
     }
-    let pass = r.over_tolerance <= a.max_bad_pixels;
+    let pass = counted <= a.max_bad_pixels;
     if a.json {
-        println!("{}", r.to_json(a.tolerance, a.max_bad_pixels, pass));
+        let json = r.to_json(a.tolerance, a.max_bad_pixels, pass);
+        match split {
+            None => println!("{json}"),
+            Some((interior, edge)) => {
+                let mut v: serde_json::Value = serde_json::from_str(&json).expect("valid JSON");
+                v["interior_over_tolerance"] = interior.into();
+                v["edge_over_tolerance"] = edge.into();
+                println!("{v}");
+            }
+        }
     } else {
         println!("{} vs {} ({}×{})", a.a.display(), a.b.display(), r.width, r.height);
         println!("  PSNR {:.2} dB, RMSE {:.3e}, max error {:.2} levels", r.psnr, r.rmse, r.max_error);
@@ -55,9 +82,13 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
         if let Some(c) = r.coverage_mismatch {
             println!("  coverage mismatch: {c} pixels");
         }
+        if let Some((_, edge)) = split {
+            println!("  {edge} silhouette or crease pixels over {} levels (the edge mask's; not counted)", a.tolerance);
+        }
         println!(
-            "  {} pixels over {} levels (allowed {}): {}",
-            r.over_tolerance,
+            "  {} {}pixels over {} levels (allowed {}): {}",
+            counted,
+            if split.is_some() { "interior " } else { "" },
             a.tolerance,
             a.max_bad_pixels,
             if pass { "PASS" } else { "FAIL" }
@@ -68,7 +99,7 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
     } else {
         Err(Failure::Run(format!(
             "{} pixels differ by more than {} levels (allowed {})",
-            r.over_tolerance, a.tolerance, a.max_bad_pixels
+            counted, a.tolerance, a.max_bad_pixels
         )))
     }
 }

@@ -7,7 +7,7 @@
 //! `NAME.texture.mipK.png` (every mip level, as the sampler reads them),
 //! `frames.json` (per frame every uniform of Fig. 8/9 and the shadow pass: column-major GL
 //! matrices, the light's SH, its directions), `frames/frame_NNN.png` and `.exr` (our reference
-//! images), and `bundle.json` (prtref's version, the scene file, the SHA-256 of every file).
+//! images), `frames/frame_NNN.edges.png` (their silhouette and crease pixels, `edges`), and `bundle.json` (prtref's version, the scene file, the SHA-256 of every file).
 //! `render_bundle` draws a bundle from those files alone through the same `draw_hybrid` as the
 //! renderer, so its bytes equal the reference images (tested).
 
@@ -97,8 +97,11 @@ pub fn export(r: &Renderer, frames: usize, dir: &Path) -> Result<Vec<String>, St
         let png = format!("frames/frame_{f:03}.png");
         fb.save_png(&dir.join(&png))?;
         fb.save_exr(&dir.join(format!("frames/frame_{f:03}.exr")))?;
+        let edges = format!("frames/frame_{f:03}.edges.png");
+        crate::io::write_png_atomic(&super::edges::edge_mask(&inputs, &pairs, &fb.to_image()), &dir.join(&edges))?;
         files.push(png);
         files.push(format!("frames/frame_{f:03}.exr"));
+        files.push(edges);
         all.push(inputs);
     }
     write_json(&dir.join("frames.json"), &all)?;

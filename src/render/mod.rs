@@ -3,6 +3,7 @@
 //! rasterizer. The transfer comes from the precompute (loaded from its cache or computed).
 
 pub mod bundle;
+pub mod edges;
 pub mod fixed_function;
 pub mod frame;
 pub mod hybrid;
