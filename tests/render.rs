@@ -527,3 +527,15 @@ fn exported_bundle_re_renders_to_the_same_bytes() {
         prev = l;
     }
 }
+
+/// A first run says the cache is empty in words, not as an OS error; the next run loads it.
+#[test]
+fn a_cache_miss_is_not_reported_as_an_error() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let s = Scene::load(&models.join("bookshelf.toml")).unwrap();
+    let cache = temp_dir("cache-miss");
+    let (_, first) = render::load_or_precompute(&s, &cache).unwrap();
+    assert!(first.contains("no cached transfer yet for shelf") && !first.contains("os error"), "{first}");
+    let (_, second) = render::load_or_precompute(&s, &cache).unwrap();
+    assert!(second.starts_with("transfer loaded from"), "{second}");
+}

@@ -18,6 +18,10 @@ pub fn load_or_precompute(objects: &[Object], opts: &Options, cache: &Path) -> R
     let mut stale = vec![];
     for (i, o) in objects.iter().enumerate().filter(|(_, o)| o.transfer != TransferKind::None) {
         let path = cache.join(format!("{}.prt", o.name));
+        if !path.exists() {
+            stale.push(format!("no cached transfer yet for {}", o.name));
+            continue;
+        }
         let fp = coeffs::fingerprint(o.positions, o.normals, o.transform);
         match coeffs::CoeffFile::load(&path, Some(&fp)) {
             Ok(f)

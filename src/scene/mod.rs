@@ -315,7 +315,21 @@ impl Scene {
         Scene::from_file(file, path, &base)
     }
 
+    /// Checks the whole scene before any work and builds it. Every problem found is reported
+    /// at once, one per line (a broken object does not hide a bad [light]): every number finite
+    /// in the type it is used in, every direction and axis non-zero with a finite length, every
+    /// mesh and texture file read and decoded.
     pub fn from_file(file: SceneFile, path: &Path, base: &Path) -> Result<Scene, String> {
+        let mut problems = vec![];
+        let scene = Scene::build(&file, path, base, &mut problems);
+        problems.extend(check_view(&file, path));
+        match scene {
+            Some(s) if problems.is_empty() => Ok(s),
+            _ => Err(problems.join("\n")),
+        }
+    }
+
+    fn build(file: &SceneFile, path: &Path, base: &Path, problems: &mut Vec<String>) -> Option<Scene> {
         let p = path.display();
         let s = &file.precompute;
         if s.samples == 0
@@ -325,15 +339,15 @@ impl Scene {
             || s.hemicube_res > 4096
             || s.hemicube_res % 2 != 0
         {
-            return Err(format!(
+            problems.push(format!(
                 "{p}: [precompute] needs samples ≥ 1, bands in 1..=32 and an even hemicube_res in 2..=4096"
             ));
         }
         if let Err(m) = crate::prt::check_epsilon(s.epsilon) {
-            return Err(format!("{p}: [precompute] {m}"));
+            problems.push(format!("{p}: [precompute] {m}"));
         }
         if file.objects.is_empty() {
-            return Err(format!("{p}: the scene has no [[object]]"));
+            problems.push(format!("{p}: the scene has no [[object]]"));
         }
         let mut objects: Vec<Object> = vec![];
         // Floors placed `below` another object are built once that object exists.
@@ -347,112 +361,26 @@ impl Scene {
         );
         for spec in order {
             let what = format!("{p}: object '{}'", spec.name);
-            if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-                return Err(format!("{what}: names may use only letters, digits, '_' and '-'"));
+            match Scene::object(file, spec, base, &objects, &what) {
+                Ok(o) => objects.push(o),
+                Err(e) => problems.push(e),
             }
-            if file.objects.iter().filter(|o| o.name == spec.name).count() > 1 {
-                return Err(format!("{what}: the name is used twice"));
-            }
-            let (mesh, source) = match (&spec.mesh, &spec.procedural) {
-                (Some(m), None) => {
-                    let f = mesh::find_mesh(m, base).map_err(|e| format!("{what}: {e}"))?;
-                    (Mesh::load_obj(&f).map_err(|e| format!("{what}: {e}"))?, f.display().to_string())
-                }
-                (None, Some(proc_)) => {
-                    (build_procedural(proc_, &objects).map_err(|e| format!("{what}: {e}"))?, "procedural".to_string())
-                }
-                _ => return Err(format!("{what}: give exactly one of 'mesh' and 'procedural'")),
-            };
-            let transform = transform_of(&spec.transform, &mesh, &what)?;
-            let mesh = mesh.transformed(&transform);
-            let m = &spec.material;
-            if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
-                return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
-            }
-            let texture = match m.texture.as_deref() {
-                Some("procedural:wood") => Some(TextureSource::Wood),
-                Some(t) => {
-                    let path = base.join(t);
-                    if !path.is_file() {
-                        return Err(format!("{what}: material.texture '{}' not found", path.display()));
-                    }
-                    Some(TextureSource::File(path))
-                }
-                None => None,
-            };
-            objects.push(Object {
-                name: spec.name.clone(),
-                mesh,
-                transform,
-                transfer: spec.transfer,
-                source,
-                material: spec.material.clone(),
-                texture,
-                casts_shadow: spec.casts_shadow,
-                receives_shadow: spec.receives_shadow,
-            });
         }
         // Keep the file's order.
         objects.sort_by_key(|o| file.objects.iter().position(|s| s.name == o.name));
-        let img = &file.image;
-        if img.width == 0 || img.height == 0 || img.width > 16384 || img.height > 16384 {
-            return Err(format!(
-                "{p}: [image] width and height must be in 1..=16384, got {}×{}",
-                img.width, img.height
-            ));
-        }
         let l = &file.light;
-        if !(DVec3::from(l.direction).length() > 0.0) || !(0.0..=90.0).contains(&l.angle) {
-            return Err(format!("{p}: [light] needs a non-zero direction and an angle in [0, 90] degrees"));
-        }
         if l.projection == LightProjection::MonteCarlo && l.angle == 0.0 {
-            return Err(format!("{p}: [light] a Monte Carlo projection needs angle > 0 (a delta has none)"));
-        }
-        let sh = &file.shadow;
-        if sh.size < 16 || sh.size > 16384 {
-            return Err(format!("{p}: [shadow] size must be in 16..=16384, got {}", sh.size));
-        }
-        if let Some(c) = &file.camera {
-            let (e, t) = (DVec3::from(c.eye), DVec3::from(c.target));
-            let ok = (t - e).length() > 0.0 && c.fovy > 0.0 && c.fovy < 180.0;
-            if !ok || (t - e).normalize().cross(DVec3::from(c.up)).length() < 1e-9 {
-                return Err(format!(
-                    "{p}: [camera] needs eye ≠ target, fovy in (0, 180) and up not parallel to the view"
-                ));
-            }
+            problems.push(format!("{p}: [light] a Monte Carlo projection needs angle > 0 (a delta has none)"));
         }
         let mut environment = vec![];
         for (k, e) in file.environment.iter().enumerate() {
             let what = format!("{p}: environment {}", k + 1);
-            let unit = |d: [f64; 3]| crate::sh::basis::normalize(d).map_err(|e| format!("{what}: {e}"));
-            environment.push(match e {
-                view::EnvironmentSpec::Sky { a, b, up } => {
-                    crate::sh::lights::Light::Sky { up: unit(*up)?, a: *a, b: *b }
-                }
-                view::EnvironmentSpec::Area { direction, angle, solid_angle, radiance } => {
-                    let half = match (angle, solid_angle) {
-                        (Some(deg), None) if *deg > 0.0 && *deg <= 180.0 => deg.to_radians(),
-                        // Ω = 2π(1 − cos α)
-                        (None, Some(om)) if *om > 0.0 && *om <= 4.0 * std::f64::consts::PI => {
-                            libm::acos(1.0 - om / (2.0 * std::f64::consts::PI))
-                        }
-                        _ => {
-                            return Err(format!(
-                                "{what}: an area light needs one of angle (0, 180] or solid_angle (0, 4π]"
-                            ));
-                        }
-                    };
-                    crate::sh::lights::Light::Cone { axis: unit(*direction)?, half_angle: half, radiance: *radiance }
-                }
-                view::EnvironmentSpec::Envmap { path: ep, scale } => {
-                    let map = crate::sh::lights::EnvMap::load(&base.join(ep)).map_err(|e| format!("{what}: {e}"))?;
-                    let mut map = map;
-                    map.rgb.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= *scale as f32));
-                    crate::sh::lights::Light::Environment(map)
-                }
-            });
+            match environment_light(e, base, &what) {
+                Ok(l) => environment.push(l),
+                Err(e) => problems.push(e),
+            }
         }
-        Ok(Scene {
+        problems.is_empty().then(|| Scene {
             path: path.to_path_buf(),
             settings: file.precompute.clone(),
             objects,
@@ -464,7 +392,63 @@ impl Scene {
         })
     }
 
-    /// The scene's bounding-box diagonal (the unit of ε).
+    /// One object, checked, loaded and placed (`placed`: the objects built before it).
+    fn object(
+        file: &SceneFile,
+        spec: &ObjectSpec,
+        base: &Path,
+        objects: &[Object],
+        what: &str,
+    ) -> Result<Object, String> {
+        if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(format!("{what}: names may use only letters, digits, '_' and '-'"));
+        }
+        if file.objects.iter().filter(|o| o.name == spec.name).count() > 1 {
+            return Err(format!("{what}: the name is used twice"));
+        }
+        let (mesh, source) = match (&spec.mesh, &spec.procedural) {
+            (Some(m), None) => {
+                let f = mesh::find_mesh(m, base).map_err(|e| format!("{what}: {e}"))?;
+                (Mesh::load_obj(&f).map_err(|e| format!("{what}: {e}"))?, f.display().to_string())
+            }
+            (None, Some(proc_)) => {
+                (build_procedural(proc_, objects).map_err(|e| format!("{what}: {e}"))?, "procedural".to_string())
+            }
+            _ => return Err(format!("{what}: give exactly one of 'mesh' and 'procedural'")),
+        };
+        let transform = transform_of(&spec.transform, &mesh, what)?;
+        let mesh = mesh.transformed(&transform);
+        let m = &spec.material;
+        if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
+            return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
+        }
+        let texture = match m.texture.as_deref() {
+            Some("procedural:wood") => Some(TextureSource::Wood),
+            Some(t) => {
+                let path = base.join(t);
+                if !path.is_file() {
+                    return Err(format!("{what}: material.texture '{}' not found", path.display()));
+                }
+                // Decoded now, so that a broken file is said before any precompute.
+                image::open(&path)
+                    .map_err(|e| format!("{what}: material.texture '{}': cannot decode: {e}", path.display()))?;
+                Some(TextureSource::File(path))
+            }
+            None => None,
+        };
+        Ok(Object {
+            name: spec.name.clone(),
+            mesh,
+            transform,
+            transfer: spec.transfer,
+            source,
+            material: spec.material.clone(),
+            texture,
+            casts_shadow: spec.casts_shadow,
+            receives_shadow: spec.receives_shadow,
+        })
+    }
+
     /// The objects as the precompute takes them (`prt::Object`), in scene order.
     pub fn prt_objects(&self) -> Vec<crate::prt::Object<'_>> {
         self.objects
@@ -489,6 +473,110 @@ impl Scene {
     pub fn triangle_count(&self) -> usize {
         self.objects.iter().map(|o| o.mesh.indices.len()).sum()
     }
+}
+
+/// An environment light of the scene file, checked.
+fn environment_light(e: &view::EnvironmentSpec, base: &Path, what: &str) -> Result<crate::sh::lights::Light, String> {
+    let unit = |d: [f64; 3]| crate::sh::basis::normalize(d).map_err(|e| format!("{what}: {e}"));
+    Ok(match e {
+        view::EnvironmentSpec::Sky { a, b, up } => crate::sh::lights::Light::Sky { up: unit(*up)?, a: *a, b: *b },
+        view::EnvironmentSpec::Area { direction, angle, solid_angle, radiance } => {
+            let half = match (angle, solid_angle) {
+                (Some(deg), None) if *deg > 0.0 && *deg <= 180.0 => deg.to_radians(),
+                // Ω = 2π(1 − cos α)
+                (None, Some(om)) if *om > 0.0 && *om <= 4.0 * std::f64::consts::PI => {
+                    libm::acos(1.0 - om / (2.0 * std::f64::consts::PI))
+                }
+                _ => {
+                    return Err(format!("{what}: an area light needs one of angle (0, 180] or solid_angle (0, 4π]"));
+                }
+            };
+            crate::sh::lights::Light::Cone { axis: unit(*direction)?, half_angle: half, radiance: *radiance }
+        }
+        view::EnvironmentSpec::Envmap { path: ep, scale } => {
+            let mut map = crate::sh::lights::EnvMap::load(&base.join(ep)).map_err(|e| format!("{what}: {e}"))?;
+            map.rgb.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= *scale as f32));
+            crate::sh::lights::Light::Environment(map)
+        }
+    })
+}
+
+/// A direction or axis: every component finite, its length finite (no overflow when squared)
+/// and non-zero.
+fn check_direction(v: [f64; 3], what: &str) -> Option<String> {
+    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
+        return Some(format!("{what}: component {k} is {}", v[k]));
+    }
+    let len = DVec3::from(v).length();
+    if !len.is_finite() {
+        return Some(format!("{what}: its length overflows ({v:?}); give a direction of moderate size"));
+    }
+    (len == 0.0).then(|| format!("{what}: must not be zero"))
+}
+
+/// Finite values of the type a field is used in (f32 fields were converted from the TOML's
+/// f64: 1e300 arrives as inf).
+fn check_finite<T: Into<f64> + Copy>(v: &[T], what: &str) -> Option<String> {
+    v.iter().position(|c| !(*c).into().is_finite()).map(|k| {
+        let x: f64 = v[k].into();
+        if v.len() == 1 { format!("{what}: is {x}") } else { format!("{what}: component {k} is {x}") }
+    })
+}
+
+/// The checks of [image], [light], [shadow] and [camera], each problem a line.
+fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
+    let p = path.display();
+    let mut out = vec![];
+    let img = &file.image;
+    if img.width == 0 || img.height == 0 || img.width > 16384 || img.height > 16384 {
+        out.push(format!("{p}: [image] width and height must be in 1..=16384, got {}×{}", img.width, img.height));
+    }
+    out.extend(check_finite(&img.background, &format!("{p}: [image] background")));
+    let l = &file.light;
+    out.extend(check_direction(l.direction, &format!("{p}: [light] direction")));
+    if !(0.0..=90.0).contains(&l.angle) {
+        out.push(format!("{p}: [light] angle must be in [0, 90] degrees, got {}", l.angle));
+    }
+    out.extend(check_finite(&l.color, &format!("{p}: [light] color (f32)")));
+    out.extend(check_finite(&l.specular, &format!("{p}: [light] specular (f32)")));
+    out.extend(check_direction(l.animation.axis, &format!("{p}: [light] animation.axis")));
+    out.extend(check_finite(&[l.animation.degrees_per_frame], &format!("{p}: [light] animation.degrees_per_frame")));
+    let sh = &file.shadow;
+    if sh.size < 16 || sh.size > 16384 {
+        out.push(format!("{p}: [shadow] size must be in 16..=16384, got {}", sh.size));
+    }
+    out.extend(check_finite(
+        &[sh.offset_factor, sh.offset_units],
+        &format!("{p}: [shadow] offset_factor, offset_units"),
+    ));
+    if let Some(c) = &file.camera {
+        let before = out.len();
+        out.extend(check_finite(&c.eye, &format!("{p}: [camera] eye")));
+        out.extend(check_finite(&c.target, &format!("{p}: [camera] target")));
+        out.extend(check_direction(c.up, &format!("{p}: [camera] up")));
+        out.extend(check_finite(&[c.fovy], &format!("{p}: [camera] fovy")));
+        for (name, v) in [("near", c.near), ("far", c.far)] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                out.push(format!("{p}: [camera] {name} must be finite and > 0, got {v}"));
+            }
+        }
+        if let (Some(n), Some(f)) = (c.near, c.far)
+            && !(n < f)
+        {
+            out.push(format!("{p}: [camera] near must be below far, got {n} and {f}"));
+        }
+        if out.len() == before {
+            let (e, t) = (DVec3::from(c.eye), DVec3::from(c.target));
+            let view = t - e;
+            let ok = view.length() > 0.0 && view.length().is_finite() && c.fovy > 0.0 && c.fovy < 180.0;
+            if !ok || view.normalize().cross(DVec3::from(c.up).normalize()).length() < 1e-9 {
+                out.push(format!("{p}: [camera] needs eye ≠ target, fovy in (0, 180) and up not parallel to the view"));
+            }
+        }
+    }
+    out
 }
 
 fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
@@ -591,6 +679,53 @@ mod tests {
         let e =
             scene("[[object]]\nname = \"a\"\ntransfer = \"maybe\"\nprocedural = { kind = \"floor\" }\n").unwrap_err();
         assert!(e.contains("maybe"), "{e}");
+    }
+
+    /// The inputs that once rendered a wrong image with exit 0, each now refused with a message
+    /// naming its field; and every problem of a scene said in one run.
+    #[test]
+    fn non_finite_and_degenerate_view_inputs_are_refused() {
+        let floor = "[[object]]\nname = \"a\"\nprocedural = { kind = \"floor\" }\n";
+        for (section, want) in [
+            ("[light]\ndirection = [inf, 1, 0]\n", "[light] direction: component 0 is inf"),
+            ("[light]\ndirection = [1e300, 1, 0]\n", "[light] direction: its length overflows"),
+            ("[light]\ncolor = [1e300, 1, 1]\n", "[light] color (f32): component 0 is inf"),
+            ("[camera]\neye = [inf, 1.9, 3.1]\ntarget = [0, 0, 0]\n", "[camera] eye: component 0 is inf"),
+            (
+                "[light]\nanimation = { axis = [0, 0, 0], degrees_per_frame = 3 }\n",
+                "[light] animation.axis: must not be zero",
+            ),
+            (
+                "[light]\nanimation = { axis = [0, 1, 0], degrees_per_frame = nan }\n",
+                "animation.degrees_per_frame: is NaN",
+            ),
+            ("[image]\nbackground = [0.1, nan, 0.1]\n", "[image] background: component 1 is NaN"),
+            ("[camera]\neye = [1, 1, 1]\ntarget = [0, 0, 0]\nnear = 2\nfar = 1\n", "near must be below far"),
+        ] {
+            let e = scene(&format!("{section}{floor}")).unwrap_err();
+            assert!(e.contains(want), "{section}: {e}");
+        }
+        let e = scene(&format!(
+            "[light]\ndirection = [0, 0, 0]\n[shadow]\nsize = 3\n[[object]]\nname = \"a b\"\nprocedural = {{ kind = \"floor\" }}\n"
+        ))
+        .unwrap_err();
+        assert_eq!(e.lines().count(), 3, "{e}");
+        assert!(
+            e.contains("letters") && e.contains("direction: must not be zero") && e.contains("[shadow] size"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn broken_textures_are_found_at_load() {
+        let d = std::env::temp_dir().join(format!("prtref-scene-tex-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("t.png"), b"\x89PNG\r\n\x1a\nnot a png").unwrap();
+        let text =
+            "[[object]]\nname = \"s\"\nprocedural = { kind = \"bookshelf\" }\nmaterial = { texture = \"t.png\" }\n";
+        let file: SceneFile = toml::from_str(text).unwrap();
+        let e = Scene::from_file(file, &d.join("s.toml"), &d).unwrap_err();
+        assert!(e.contains("t.png") && e.contains("cannot decode"), "{e}");
     }
 
     #[test]
