@@ -705,9 +705,9 @@ mod tests {
             let e = scene(&format!("{section}{floor}")).unwrap_err();
             assert!(e.contains(want), "{section}: {e}");
         }
-        let e = scene(&format!(
-            "[light]\ndirection = [0, 0, 0]\n[shadow]\nsize = 3\n[[object]]\nname = \"a b\"\nprocedural = {{ kind = \"floor\" }}\n"
-        ))
+        let e = scene(
+            "[light]\ndirection = [0, 0, 0]\n[shadow]\nsize = 3\n[[object]]\nname = \"a b\"\nprocedural = { kind = \"floor\" }\n",
+        )
         .unwrap_err();
         assert_eq!(e.lines().count(), 3, "{e}");
         assert!(
