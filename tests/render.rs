@@ -539,3 +539,40 @@ fn a_cache_miss_is_not_reported_as_an_error() {
     let (_, second) = render::load_or_precompute(&s, &cache).unwrap();
     assert!(second.starts_with("transfer loaded from"), "{second}");
 }
+
+/// Two renders of one scene started together on one empty cache folder both succeed and leave
+/// a valid cache (each writes through its own temporary file and an atomic rename), which a
+/// third run then loads.
+#[test]
+fn concurrent_renders_share_one_cache() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let d = temp_dir("concurrent-cache");
+    let cache = d.join("cache");
+    let spawn = |k: usize| {
+        Command::new(env!("CARGO_BIN_EXE_prtref"))
+            .args(["render", models.join("branches.toml").to_str().unwrap(), "--size", "96x54", "--cache"])
+            .arg(&cache)
+            .arg("--out")
+            .arg(d.join(format!("f{k}.png")))
+            .output()
+            .unwrap()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| spawn(0));
+        let b = s.spawn(|| spawn(1));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    for o in [&a, &b] {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read(d.join("f0.png")).unwrap(), std::fs::read(d.join("f1.png")).unwrap());
+    let left: Vec<String> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+    let s = Scene::load(&models.join("branches.toml")).unwrap();
+    let (_, note) = render::load_or_precompute(&s, &cache).unwrap();
+    assert!(note.starts_with("transfer loaded from"), "{note}");
+}

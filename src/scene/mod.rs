@@ -418,6 +418,15 @@ impl Scene {
         };
         let transform = transform_of(&spec.transform, &mesh, what)?;
         let mesh = mesh.transformed(&transform);
+        // Positions reach the rasterizer as f32 clip coordinates: beyond ±1e30 (room left for
+        // the camera's matrices) they would become inf there and the object would vanish
+        // without a word.
+        let (lo, hi) = mesh.bounds();
+        if !lo.iter().chain(&hi).all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE) {
+            return Err(format!(
+                "{what}: transform: placed, the object spans {lo:?} … {hi:?}; coordinates must stay within ±{MAX_COORDINATE:e} (drawn in f32)"
+            ));
+        }
         let m = &spec.material;
         if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
             return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
@@ -474,6 +483,9 @@ impl Scene {
         self.objects.iter().map(|o| o.mesh.indices.len()).sum()
     }
 }
+
+/// The largest coordinate a placed object may have (its bounds, after the transform).
+pub const MAX_COORDINATE: f64 = 1e30;
 
 /// An environment light of the scene file, checked.
 fn environment_light(e: &view::EnvironmentSpec, base: &Path, what: &str) -> Result<crate::sh::lights::Light, String> {
@@ -579,7 +591,39 @@ fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
     out
 }
 
+/// A procedural shape's real-valued parameters by name.
+fn procedural_numbers(p: &Procedural) -> Vec<(&'static str, Vec<f64>)> {
+    match p {
+        Procedural::Floor { size, y, gap, center, .. } => {
+            vec![
+                ("size", vec![*size]),
+                ("y", y.iter().copied().collect()),
+                ("gap", vec![*gap]),
+                ("center", center.to_vec()),
+            ]
+        }
+        Procedural::Box { min, max, .. } => vec![("min", min.to_vec()), ("max", max.to_vec())],
+        Procedural::Well { radius, depth, outer, .. } => {
+            vec![("radius", vec![*radius]), ("depth", vec![*depth]), ("outer", vec![*outer])]
+        }
+        Procedural::Bookshelf { width, height, depth, board } => {
+            vec![("width", vec![*width]), ("height", vec![*height]), ("depth", vec![*depth]), ("board", vec![*board])]
+        }
+        Procedural::TorusKnot { radius, swing, tube, .. } => {
+            vec![("radius", vec![*radius]), ("swing", vec![*swing]), ("tube", vec![*tube])]
+        }
+        Procedural::Sphere { radius, .. } => vec![("radius", vec![*radius])],
+    }
+}
+
 fn build_procedural(p: &Procedural, placed: &[Object]) -> Result<Mesh, String> {
+    for (name, v) in procedural_numbers(p) {
+        // Within ±1e30 like a placed object's coordinates (MAX_COORDINATE).
+        if let Some(k) = v.iter().position(|c| !(c.is_finite() && c.abs() <= MAX_COORDINATE)) {
+            let at = if v.len() > 1 { format!(" component {k}") } else { String::new() };
+            return Err(format!("procedural.{name}{at} is {}; it must be finite and within ±{MAX_COORDINATE:e}", v[k]));
+        }
+    }
     match p {
         Procedural::Floor { size, divisions, y, below, gap, center } => {
             let y = match (y, below) {
