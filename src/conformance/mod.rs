@@ -106,6 +106,15 @@ pub struct Vertex {
     pub attributes: Vec<f32>,
 }
 
+impl Vertex {
+    /// The kit vertex shader's input: the position and the attributes padded with zeros.
+    fn varyings(&self) -> ([f32; 4], [f32; ATTRIBUTES]) {
+        let mut a = [0f32; ATTRIBUTES];
+        a[..self.attributes.len()].copy_from_slice(&self.attributes);
+        (self.position, a)
+    }
+}
+
 /// The fixed-function state of a draw, by GL's names; anything left out is GL's initial
 /// value (depth test off, LESS, writes on; stencil test off; no culling, CCW; no offset).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -360,13 +369,11 @@ pub fn load_case(dir: &Path) -> Result<Case, String> {
 fn load_texture(dir: &Path, t: &TextureDesc) -> Result<Texture, String> {
     match t.format {
         TextureFormat::Rgba8 => {
-            let mut levels = vec![];
-            for f in &t.files {
-                let img = image::open(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()))?.to_rgba8();
-                let (w, h) = (img.width() as usize, img.height() as usize);
-                let texels = (0..h).rev().flat_map(|j| (0..w).map(move |i| (i, j)));
-                levels.push((w, h, texels.map(|(i, j)| img.get_pixel(i as u32, j as u32).0).collect()));
-            }
+            let levels = t
+                .files
+                .iter()
+                .map(|f| crate::raster::texture::read_rgba8_level(&dir.join(f)))
+                .collect::<Result<Vec<_>, _>>()?;
             Texture::rgba8_levels(&levels).map_err(|e| format!("{}: {e}", dir.display()))
         }
         TextureFormat::R32f => {
@@ -490,11 +497,6 @@ fn inside(p: &[f32; 4]) -> bool {
 /// The draw's vertices as the emulated backend would hand them to a GL rasterizer: one
 /// triangle's three vertices at a time (so a change to one triangle cannot move another's).
 fn emulated_vertices(d: &Draw, e: Emulation, size: (usize, usize)) -> Vec<([f32; 4], [f32; ATTRIBUTES])> {
-    let attrs = |v: &Vertex| {
-        let mut a = [0f32; ATTRIBUTES];
-        a[..v.attributes.len()].copy_from_slice(&v.attributes);
-        a
-    };
     let (w, h) = (size.0 as f64, size.1 as f64);
     let to_win =
         |p: [f32; 4]| ((p[0] as f64 / p[3] as f64 + 1.0) * w / 2.0, (p[1] as f64 / p[3] as f64 + 1.0) * h / 2.0);
@@ -505,7 +507,7 @@ fn emulated_vertices(d: &Draw, e: Emulation, size: (usize, usize)) -> Vec<([f32;
     let mut out = vec![];
     for tri in d.indices.chunks_exact(3) {
         let mut t: Vec<([f32; 4], [f32; ATTRIBUTES])> =
-            tri.iter().map(|&i| (d.vertices[i as usize].position, attrs(&d.vertices[i as usize]))).collect();
+            tri.iter().map(|&i| d.vertices[i as usize].varyings()).collect();
         let all_inside = t.iter().all(|v| inside(&v.0));
         match e {
             Emulation::MirroredWindow => {
@@ -640,17 +642,7 @@ pub fn draw(case: &Case, dir: &Path, emulate: Option<Emulation>) -> Result<image
                 let n = v.len() as u32;
                 (v, (0..n).collect())
             }
-            None => (
-                d.vertices
-                    .iter()
-                    .map(|v| {
-                        let mut a = [0f32; ATTRIBUTES];
-                        a[..v.attributes.len()].copy_from_slice(&v.attributes);
-                        (v.position, a)
-                    })
-                    .collect(),
-                d.indices.clone(),
-            ),
+            None => (d.vertices.iter().map(Vertex::varyings).collect(), d.indices.clone()),
         };
         raster::draw(&mut fb, &st, &KitVs, &fs, &vertices, &indices, Topology::Triangles, Exec::Parallel)
             .map_err(|e| format!("{}: {e}", case.rule))?;

@@ -18,6 +18,15 @@ use super::state::CompareFunc;
 use super::target::{Framebuffer, TILE, TILE_PIXELS};
 use super::window::floor_i64;
 
+/// An image file's texels as one RGBA8 level: (width, height, texels with row 0 at t = 0, the
+/// file's bottom row).
+pub fn read_rgba8_level(path: &std::path::Path) -> Result<(usize, usize, Vec<[u8; 4]>), String> {
+    let img = image::open(path).map_err(|e| format!("{}: cannot read texture: {e}", path.display()))?.to_rgba8();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let texels = (0..h).rev().flat_map(|j| (0..w).map(move |i| (i, j)));
+    Ok((w, h, texels.map(|(i, j)| img.get_pixel(i as u32, j as u32).0).collect()))
+}
+
 /// The size of the mip level below a w×h level: max(1, ⌊w/2⌋) × max(1, ⌊h/2⌋).
 pub fn mip_size(w: usize, h: usize) -> (usize, usize) {
     ((w / 2).max(1), (h / 2).max(1))
@@ -285,14 +294,7 @@ impl Texture {
 
     /// An image file as an RGBA8 texture (the file's top row becomes t = 1).
     pub fn load_rgba8(path: &std::path::Path, mipmaps: bool) -> Result<Texture, String> {
-        let img = image::open(path).map_err(|e| format!("{}: cannot read texture: {e}", path.display()))?.to_rgba8();
-        let (w, h) = (img.width() as usize, img.height() as usize);
-        let mut texels = Vec::with_capacity(w * h);
-        for j in (0..h).rev() {
-            for i in 0..w {
-                texels.push(img.get_pixel(i as u32, j as u32).0);
-            }
-        }
+        let (w, h, texels) = read_rgba8_level(path)?;
         Texture::rgba8(w, h, &texels, mipmaps).map_err(|e| format!("{}: {e}", path.display()))
     }
 

@@ -141,16 +141,9 @@ fn load_texture(base: &Path, o: &ObjectInputs) -> Result<Texture, String> {
     if o.texture_levels <= 1 {
         return Texture::load_rgba8(&base.join(texture_file(&o.name, 0)), true);
     }
-    let mut levels = vec![];
-    for k in 0..o.texture_levels {
-        let path = base.join(texture_file(&o.name, k));
-        let img =
-            image::open(&path).map_err(|e| format!("{}: cannot read texture level: {e}", path.display()))?.to_rgba8();
-        let (w, h) = (img.width() as usize, img.height() as usize);
-        let texels =
-            (0..h).rev().flat_map(|j| (0..w).map(move |i| (i, j))).map(|(i, j)| img.get_pixel(i as u32, j as u32).0);
-        levels.push((w, h, texels.collect()));
-    }
+    let levels = (0..o.texture_levels)
+        .map(|k| crate::raster::texture::read_rgba8_level(&base.join(texture_file(&o.name, k))))
+        .collect::<Result<Vec<_>, _>>()?;
     Texture::rgba8_levels(&levels).map_err(|e| format!("{}: object '{}': texture: {e}", base.display(), o.name))
 }
 
