@@ -2,7 +2,7 @@
 //! (a) 100K triangles of ~10 pixels at 1280×720 with a trivial shader (triangles/s);
 //! (b) a full-screen depth-only fill at 2048² (pixels/s);
 //! (c) a full-screen quad at 1280×720 with a Phong-like shader and one shadow-compare fetch.
-//! The workloads live in `workloads/` (shared with `examples/raster_profile.rs`).
+//! The workloads live in `workloads/` (shared with `benches/raster_profile.rs`).
 
 mod workloads;
 

@@ -108,8 +108,7 @@ pub fn parse_background(s: &str) -> Result<[u8; 3], String> {
 
 /// Loads both images (PNG, EXR, HDR, …); any problem names the file.
 pub fn load(a: &Path, b: &Path) -> Result<Images, String> {
-    let read = |p: &Path| image::open(p).map_err(|e| format!("{}: cannot read image: {e}", p.display()));
-    let (a_in, b_in) = (read(a)?, read(b)?);
+    let (a_in, b_in) = (crate::io::read_image(a, "image")?, crate::io::read_image(b, "image")?);
     let is_8bit = |i: &image::DynamicImage| {
         use image::ColorType::*;
         matches!(i.color(), L8 | La8 | Rgb8 | Rgba8)

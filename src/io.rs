@@ -1,5 +1,7 @@
-//! Output files are written atomically: to a temporary file beside the target, then renamed,
-//! so a crash or a full disk never leaves a half-written output under the final name.
+//! Files in and out. Output files are written atomically: to a temporary file beside the
+//! target, then renamed, so a crash or a full disk never leaves a half-written output under
+//! the final name. Input files are read only when they are regular files within a size bound,
+//! so a path to a device, a pipe or a folder is refused with its name, never read forever.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -9,6 +11,73 @@ use crate::raster::Framebuffer;
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// The largest scene or settings text prtref reads (a scene file is a few kilobytes).
+pub const MAX_TEXT_BYTES: u64 = 16 << 20;
+/// The largest mesh file prtref reads: an OBJ of ~200 M triangles, more than the machines it
+/// runs on can draw.
+pub const MAX_MESH_BYTES: u64 = 16 << 30;
+
+/// Reads a regular file of at most `max` bytes.
+pub fn read_bytes(path: &Path, max: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let p = path.display();
+    let meta = std::fs::metadata(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() { "a folder" } else { "not a regular file" };
+        return Err(format!("{p}: cannot read: {what}"));
+    }
+    if meta.len() > max {
+        return Err(format!("{p}: {} bytes, more than the {max} this input may have", meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let f = std::fs::File::open(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
+    // A file that grows while it is read stops at the bound all the same.
+    f.take(max + 1).read_to_end(&mut bytes).map_err(|e| format!("{p}: cannot read: {e}"))?;
+    if bytes.len() as u64 > max {
+        return Err(format!("{p}: more than the {max} bytes this input may have"));
+    }
+    Ok(bytes)
+}
+
+/// Reads a regular UTF-8 text file of at most `max` bytes.
+pub fn read_text(path: &Path, max: u64) -> Result<String, String> {
+    String::from_utf8(read_bytes(path, max)?).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        format!("{}: not UTF-8 text (byte {at} is not valid UTF-8)", path.display())
+    })
+}
+
+/// The largest image file prtref reads (a 16384² RGBA32F EXR is 4 GiB uncompressed; PNGs
+/// of that size compress far below this).
+pub const MAX_IMAGE_BYTES: u64 = 4 << 30;
+/// Decoded images are at most this many pixels per side, like every image prtref renders.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// …and the decoder allocates at most this much for one image.
+pub const MAX_IMAGE_ALLOC: u64 = 2 << 30;
+
+/// Decodes an image file's bytes (PNG, OpenEXR or Radiance HDR, told by their content, not
+/// the name), within [`MAX_IMAGE_SIDE`] and [`MAX_IMAGE_ALLOC`]; the error is the reason.
+pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let mut r =
+        image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
+    if r.format().is_none() {
+        return Err("not a PNG, OpenEXR or HDR file".into());
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    limits.max_alloc = Some(MAX_IMAGE_ALLOC);
+    r.limits(limits);
+    r.decode().map_err(|e| e.to_string())
+}
+
+/// Reads and decodes an image file by [`decode_image`]'s rules; `kind` ("image", "texture")
+/// says in the message what the file was for.
+pub fn read_image(path: &Path, kind: &str) -> Result<image::DynamicImage, String> {
+    decode_image(&read_bytes(path, MAX_IMAGE_BYTES)?)
+        .map_err(|e| format!("{}: cannot read {kind}: {e}", path.display()))
 }
 
 /// Writes `bytes` to `path` atomically, creating parent folders.

@@ -869,5 +869,5 @@ fn ten_million_samples_in_bounded_memory() {
         epsilon: prtref::prt::DEFAULT_EPSILON,
     };
     let err = prtref::prt::precompute(&scene.prt_objects(), &opts, &|| {}).err().expect("refused");
-    assert!(err.contains("too large"), "{err}");
+    assert!(err.contains("is a table of more than"), "{err}");
 }

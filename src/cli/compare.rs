@@ -15,7 +15,7 @@ pub struct CompareArgs {
     #[arg(long)]
     pub diff: Option<PathBuf>,
     /// A pixel is bad when its largest channel error exceeds this many 8-bit levels.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = prtref::flags::at_least("tolerance", 0.0))]
     pub tolerance: f64,
     /// How many bad pixels are allowed.
     #[arg(long, default_value_t = 0)]
@@ -23,35 +23,27 @@ pub struct CompareArgs {
     /// Background colour for coverage when the images have no alpha: R,G,B as 8-bit levels
     /// (0–255), or as the scene's floats in [0, 1] (any component with a '.'), which are
     /// rounded to levels as the image writer rounds them (ties to even).
-    #[arg(long, value_name = "R,G,B")]
-    pub background: Option<String>,
+    #[arg(long, value_name = "R,G,B", value_parser = prtref::flags::background)]
+    pub background: Option<[u8; 3]>,
     /// An edge mask (`prtref export`'s frames/frame_NNN.edges.png): pixels it marks (nonzero:
     /// silhouettes and creases) are counted apart and not against --max-bad-pixels.
     #[arg(long, value_name = "MASK.png")]
     pub edge_mask: Option<PathBuf>,
     /// Heat-map gain (error levels × gain / 255 on the ramp).
-    #[arg(long, default_value_t = 16.0)]
+    #[arg(long, default_value_t = 16.0, value_parser = prtref::flags::positive("gain"))]
     pub gain: f64,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: CompareArgs) -> Result<(), Failure> {
-    if !(a.tolerance >= 0.0 && a.tolerance.is_finite() && a.gain > 0.0 && a.gain.is_finite()) {
-        return Err(Failure::Usage("--tolerance must be ≥ 0 and --gain > 0".into()));
-    }
-    let background = match &a.background {
-        None => None,
-        Some(s) => Some(compare::parse_background(s).map_err(Failure::Usage)?),
-    };
+    let background = a.background;
     let im = compare::load(&a.a, &a.b).map_err(Failure::Usage)?;
     let r = compare::compare(&im, a.tolerance, background);
     let split = match &a.edge_mask {
         None => None,
         Some(p) => {
-            let mask = image::open(p)
-                .map_err(|e| Failure::Usage(format!("{}: cannot read the edge mask: {e}", p.display())))?
-                .to_luma8();
+            let mask = prtref::io::read_image(p, "the edge mask").map_err(Failure::Usage)?.to_luma8();
             Some(
                 compare::split_by_mask(&im, a.tolerance, &mask)
                     .map_err(|e| Failure::Usage(format!("{}: {e}", p.display())))?,

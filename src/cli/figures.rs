@@ -17,7 +17,7 @@ pub struct FiguresArgs {
     /// The folder of the scene files (models/ of this repository).
     #[arg(long, default_value = "models")]
     pub models: PathBuf,
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
 }
 
@@ -28,9 +28,9 @@ pub struct DemoArgs {
     #[arg(long, default_value = "models")]
     pub models: PathBuf,
     /// Frames of the moving light.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = prtref::flags::frames)]
     pub frames: usize,
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
 }
 
@@ -50,9 +50,6 @@ pub fn figures(a: FiguresArgs) -> Result<(), Failure> {
 }
 
 pub fn demo(a: DemoArgs) -> Result<(), Failure> {
-    if a.frames == 0 || a.frames > 10_000 {
-        return Err(Failure::Usage(format!("--frames must be in 1..=10000, got {}", a.frames)));
-    }
     let pool = super::thread_pool(a.threads)?;
     let path = a.models.join("demo.toml");
     let t0 = Instant::now();

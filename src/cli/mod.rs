@@ -74,13 +74,10 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// A rayon pool with `threads` workers (default: all cores).
+/// A rayon pool with `threads` workers (default: all cores; `flags::threads` bounds the flag).
 pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
-        if t == 0 || t > 1024 {
-            return Err(Failure::Usage(format!("--threads must be in 1..=1024, got {t}")));
-        }
         b = b.num_threads(t);
     }
     b.build().map_err(|e| Failure::Run(format!("cannot start {threads:?} threads: {e}")))

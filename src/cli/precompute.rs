@@ -22,13 +22,13 @@ pub struct PrecomputeArgs {
     /// The scene file (TOML, docs/scene.md).
     pub scene: PathBuf,
     /// Sample directions N (√N×√N strata); default from the scene, else 10,000.
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::samples)]
     pub samples: Option<usize>,
-    /// SH bands (n² coefficients per vertex); default from the scene, else 4.
-    #[arg(long)]
+    /// SH bands (n² coefficients per vertex, 1..=32); default from the scene, else 4.
+    #[arg(long, value_parser = prtref::flags::bands)]
     pub bands: Option<usize>,
-    /// Hemi-cube resolution R (front face R×R, even).
-    #[arg(long)]
+    /// Hemi-cube resolution R (front face R×R, even, 2..=4096).
+    #[arg(long, value_parser = prtref::flags::hemicube_res)]
     pub hemicube_res: Option<usize>,
     #[arg(long, value_enum)]
     pub visibility: Option<VisArg>,
@@ -36,7 +36,7 @@ pub struct PrecomputeArgs {
     #[arg(long)]
     pub unshadowed: bool,
     /// ε as a fraction of the scene's bounding-box diagonal.
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::epsilon)]
     pub epsilon: Option<f64>,
     /// Output folder for the NAME.prt files (default out/prt/SCENE-STEM).
     #[arg(long)]
@@ -45,7 +45,7 @@ pub struct PrecomputeArgs {
     #[arg(long)]
     pub npy: Option<PathBuf>,
     /// Worker threads (default: all cores). The output is the same for any count.
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
     #[arg(long)]
     pub quiet: bool,
@@ -78,7 +78,6 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
         opts.bands = b;
     }
     if let Some(e) = a.epsilon {
-        prt::check_epsilon(e).map_err(|m| Failure::Usage(format!("--{m}")))?;
         opts.epsilon = e;
     }
     match a.visibility {
@@ -86,19 +85,14 @@ pub fn run(a: PrecomputeArgs) -> Result<(), Failure> {
         Some(VisArg::Hemicube) => opts.method = Method::Hemicube { res: scene.settings.hemicube_res },
         None => {}
     }
-    if let Some(r) = a.hemicube_res {
-        if r < 2 || r % 2 != 0 || r > 4096 {
-            return Err(Failure::Usage(format!("--hemicube-res must be even and in 2..=4096, got {r}")));
-        }
-        if let Method::Hemicube { res } = &mut opts.method {
-            *res = r;
-        }
+    if let (Some(r), Method::Hemicube { res }) = (a.hemicube_res, &mut opts.method) {
+        *res = r;
     }
-    if opts.samples == 0 {
-        return Err(Failure::Usage("--samples must be at least 1".into()));
-    }
-    if opts.bands == 0 || opts.bands > 32 {
-        return Err(Failure::Usage(format!("--bands must be in 1..=32, got {}", opts.bands)));
+    // Each flag met its own rule when parsed and the scene its own when loaded: what is left
+    // is a combination (samples × bands² too large a table), which the flags made.
+    let problems = opts.problems();
+    if !problems.is_empty() {
+        return Err(Failure::Usage(problems.join("\n")));
     }
     if a.unshadowed {
         for o in &mut scene.objects {

@@ -20,13 +20,13 @@ pub struct RenderArgs {
     /// Also the linear float image of frame 0 (OpenEXR).
     #[arg(long)]
     pub float: Option<PathBuf>,
-    /// Render this many frames, the light moving each frame, and report per-pass times.
-    #[arg(long, default_value_t = 1)]
+    /// Render this many frames (1..=10000), the light moving each frame, and report per-pass times.
+    #[arg(long, default_value_t = 1, value_parser = prtref::flags::frames)]
     pub frames: usize,
     /// Image size WxH (default from the scene).
-    #[arg(long, value_name = "WxH")]
-    pub size: Option<String>,
-    #[arg(long)]
+    #[arg(long, value_name = "WxH", value_parser = prtref::flags::size)]
+    pub size: Option<(usize, usize)>,
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
     /// Print the timings as JSON.
     #[arg(long)]
@@ -35,23 +35,11 @@ pub struct RenderArgs {
     #[arg(long)]
     pub explain: bool,
     /// hybrid | shl | shl-specular | fixed-function | fixed-function-phong | wireframe
-    #[arg(long, default_value = "hybrid")]
-    pub mode: String,
+    #[arg(long, default_value = "hybrid", value_parser = prtref::flags::mode)]
+    pub mode: Mode,
     /// Where the transfer cache lives (default out/prt/SCENE-STEM).
     #[arg(long)]
     pub cache: Option<PathBuf>,
-}
-
-pub fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| Failure::Usage(format!("--size '{s}' is not WxH")))?;
-    let (w, h): (usize, usize) = (
-        w.trim().parse().map_err(|_| Failure::Usage(format!("--size '{s}': bad width")))?,
-        h.trim().parse().map_err(|_| Failure::Usage(format!("--size '{s}': bad height")))?,
-    );
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(Failure::Usage(format!("--size {w}x{h} is outside 1..=16384 per side")));
-    }
-    Ok((w, h))
 }
 
 fn stats(v: &[f64]) -> (f64, f64, f64) {
@@ -62,25 +50,13 @@ fn stats(v: &[f64]) -> (f64, f64, f64) {
 }
 
 pub fn run(a: RenderArgs) -> Result<(), Failure> {
-    if a.frames == 0 {
-        return Err(Failure::Usage("--frames must be at least 1".into()));
-    }
-    let mode = Mode::parse(&a.mode).ok_or_else(|| {
-        Failure::Usage(format!(
-            "--mode '{}': expected hybrid, shl, shl-specular, fixed-function, fixed-function-phong or wireframe",
-            a.mode
-        ))
-    })?;
     let pool = super::thread_pool(a.threads)?;
     let scene = Scene::load(&a.scene).map_err(Failure::Run)?;
     if a.explain {
         print!("{}", FramePlan::new(&scene).explain(&scene));
         return Ok(());
     }
-    let (w, h) = match &a.size {
-        Some(s) => parse_size(s)?,
-        None => (scene.image.width, scene.image.height),
-    };
+    let (w, h) = a.size.unwrap_or((scene.image.width, scene.image.height));
     let cache = a.cache.clone().unwrap_or_else(|| super::precompute::default_out(&a.scene));
     let (transfer, note) = pool.install(|| render::load_or_precompute(&scene, &cache)).map_err(Failure::Run)?;
     if !a.json {
@@ -92,7 +68,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     // Frames after the first reuse one set of targets, as an interactive loop would.
     let mut targets = render::frame::FrameTargets::default();
     for f in 0..a.frames {
-        let t = pool.install(|| renderer.render_mode_into(f, mode, &mut targets));
+        let t = pool.install(|| renderer.render_mode_into(f, a.mode, &mut targets));
         if f == 0 {
             first = targets.image.take();
         }
@@ -164,27 +140,21 @@ pub struct ExportArgs {
     pub scene: PathBuf,
     #[arg(long)]
     pub out: PathBuf,
-    /// Frames of the moving light to export.
-    #[arg(long, default_value_t = 1)]
+    /// Frames of the moving light to export (1..=10000).
+    #[arg(long, default_value_t = 1, value_parser = prtref::flags::frames)]
     pub frames: usize,
-    #[arg(long, value_name = "WxH")]
-    pub size: Option<String>,
-    #[arg(long)]
+    #[arg(long, value_name = "WxH", value_parser = prtref::flags::size)]
+    pub size: Option<(usize, usize)>,
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
     #[arg(long)]
     pub cache: Option<PathBuf>,
 }
 
 pub fn export(a: ExportArgs) -> Result<(), Failure> {
-    if a.frames == 0 || a.frames > 10_000 {
-        return Err(Failure::Usage(format!("--frames must be in 1..=10000, got {}", a.frames)));
-    }
     let pool = super::thread_pool(a.threads)?;
     let scene = Scene::load(&a.scene).map_err(Failure::Run)?;
-    let (w, h) = match &a.size {
-        Some(s) => parse_size(s)?,
-        None => (scene.image.width, scene.image.height),
-    };
+    let (w, h) = a.size.unwrap_or((scene.image.width, scene.image.height));
     let cache = a.cache.clone().unwrap_or_else(|| super::precompute::default_out(&a.scene));
     let (transfer, note) = pool.install(|| render::load_or_precompute(&scene, &cache)).map_err(Failure::Run)?;
     eprintln!("{note}");

@@ -19,19 +19,19 @@ pub struct ReportArgs {
     /// times estimated, image space for the light projections only.
     #[arg(long)]
     pub quick: bool,
-    /// Vertices in the error subset (default 256, quick 32).
-    #[arg(long)]
+    /// Vertices in the error subset (default 256, quick 32; 1..=1000000).
+    #[arg(long, value_parser = prtref::flags::report_vertices)]
     pub vertices: Option<usize>,
-    /// Samples of the ray-cast reference (default 10⁶; at least 10⁴).
-    #[arg(long)]
+    /// Samples of the ray-cast reference (default 10⁶; 10⁴..=10⁸).
+    #[arg(long, value_parser = prtref::flags::ref_samples)]
     pub ref_samples: Option<usize>,
     /// Image size WxH of the image-space comparison (default from the scene).
-    #[arg(long, value_name = "WxH")]
-    pub size: Option<String>,
+    #[arg(long, value_name = "WxH", value_parser = prtref::flags::size)]
+    pub size: Option<(usize, usize)>,
     /// Where the transfer cache lives for the quick sweep's images (default out/prt/SCENE-STEM).
     #[arg(long)]
     pub cache: Option<PathBuf>,
-    #[arg(long)]
+    #[arg(long, value_parser = prtref::flags::threads)]
     pub threads: Option<usize>,
     #[arg(long)]
     pub quiet: bool,
@@ -41,19 +41,13 @@ pub fn run(a: ReportArgs) -> Result<(), Failure> {
     let pool = super::thread_pool(a.threads)?;
     let mut opts = if a.quick { Options::quick() } else { Options::full() };
     if let Some(v) = a.vertices {
-        if v == 0 || v > 1_000_000 {
-            return Err(Failure::Usage(format!("--vertices must be in 1..=1000000, got {v}")));
-        }
         opts.vertices = v;
     }
     if let Some(n) = a.ref_samples {
-        if !(10_000..=100_000_000).contains(&n) {
-            return Err(Failure::Usage(format!("--ref-samples must be in 10000..=100000000, got {n}")));
-        }
         opts.ref_samples = n;
     }
-    if let Some(s) = &a.size {
-        opts.image = Some(super::render::parse_size(s)?);
+    if a.size.is_some() {
+        opts.image = a.size;
     }
     opts.progress = !a.quiet;
     let scene = Scene::load(&a.scene).map_err(Failure::Run)?;

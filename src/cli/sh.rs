@@ -8,16 +8,12 @@ use prtref::sh::{self, Light, SampleSet, ShTable, basis};
 
 use super::Failure;
 
-/// The largest band count the CLI accepts: the basis itself has no limit, but bands² values per
-/// direction must fit in a terminal's patience and in memory.
-const MAX_BANDS: usize = 4096;
-
 #[derive(Subcommand, Debug)]
 pub enum ShCommand {
     /// Print every y_l^m (l < BANDS) at a direction, in full precision.
     Basis {
-        /// Band count n (n² values).
-        #[arg(long)]
+        /// Band count n (n² values), 1..=4096.
+        #[arg(long, value_parser = prtref::flags::sh_bands)]
         bands: usize,
         /// One direction x,y,z (normalised before evaluation).
         #[arg(
@@ -25,9 +21,10 @@ pub enum ShCommand {
             value_name = "X,Y,Z",
             allow_hyphen_values = true,
             conflicts_with = "dirs",
-            required_unless_present = "dirs"
+            required_unless_present = "dirs",
+            value_parser = prtref::flags::direction
         )]
-        dir: Option<String>,
+        dir: Option<[f64; 3]>,
         /// A CSV file of directions, one x,y,z per line (a non-numeric first line is a header).
         #[arg(long, value_name = "FILE.csv")]
         dirs: Option<PathBuf>,
@@ -36,12 +33,12 @@ pub enum ShCommand {
     Project {
         /// directional:X,Y,Z[,ALPHA_DEG] | cone:X,Y,Z,ALPHA_DEG[,RADIANCE] | cosine:X,Y,Z |
         /// sky:A,B[,UX,UY,UZ] | green | env:PATH
-        #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
-        light: String,
-        #[arg(long)]
+        #[arg(long, value_name = "SPEC", allow_hyphen_values = true, value_parser = prtref::flags::light)]
+        light: Light,
+        #[arg(long, value_parser = prtref::flags::sh_bands)]
         bands: usize,
         /// Monte Carlo sample count (√N×√N strata).
-        #[arg(long, default_value_t = sh::PAPER_SAMPLES)]
+        #[arg(long, default_value_t = sh::PAPER_SAMPLES, value_parser = prtref::flags::sh_samples)]
         samples: usize,
         /// Sampler seed.
         #[arg(long, default_value_t = sh::DEFAULT_SEED)]
@@ -50,25 +47,6 @@ pub enum ShCommand {
         #[arg(long)]
         closed_form: bool,
     },
-}
-
-fn check_bands(bands: usize) -> Result<(), Failure> {
-    if bands == 0 || bands > MAX_BANDS {
-        return Err(Failure::Usage(format!("--bands must be in 1..={MAX_BANDS}, got {bands}")));
-    }
-    Ok(())
-}
-
-pub fn parse_vec3(text: &str) -> Result<[f64; 3], String> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        return Err(format!("'{text}' is not x,y,z"));
-    }
-    let mut v = [0.0; 3];
-    for (o, p) in v.iter_mut().zip(&parts) {
-        *o = p.parse().map_err(|_| format!("'{p}' in '{text}' is not a number"))?;
-    }
-    Ok(v)
 }
 
 fn write_out(out: &mut impl Write, line: std::fmt::Arguments) -> Result<(), Failure> {
@@ -80,26 +58,23 @@ pub fn run(cmd: ShCommand) -> Result<(), Failure> {
     let mut out = std::io::BufWriter::new(stdout.lock());
     match cmd {
         ShCommand::Basis { bands, dir, dirs } => {
-            check_bands(bands)?;
             let mut y = vec![0.0; bands * bands];
-            if let Some(d) = dir {
-                let v = parse_vec3(&d).map_err(|e| Failure::Usage(format!("--dir: {e}")))?;
-                basis::eval(bands, v, &mut y).map_err(|e| Failure::Usage(format!("--dir {d}: {e}")))?;
+            if let Some(v) = dir {
+                basis::eval(bands, v, &mut y).map_err(|e| Failure::Usage(format!("--dir {v:?}: {e}")))?;
                 write_out(&mut out, format_args!("l,m,index,value"))?;
                 for (i, v) in y.iter().enumerate() {
                     let (l, m) = sh::lm(i);
                     write_out(&mut out, format_args!("{l},{m},{i},{:e}", v + 0.0))?;
                 }
             } else if let Some(path) = dirs {
-                let text =
-                    std::fs::read_to_string(&path).map_err(|e| Failure::Run(format!("{}: {e}", path.display())))?;
+                let text = prtref::io::read_text(&path, prtref::io::MAX_MESH_BYTES).map_err(Failure::Run)?;
                 write_out(&mut out, format_args!("x,y,z,l,m,index,value"))?;
                 for (ln, line) in text.lines().enumerate() {
                     let line = line.trim();
                     if line.is_empty() || line.starts_with('#') {
                         continue;
                     }
-                    let v = match parse_vec3(line) {
+                    let v = match prtref::flags::vec3(line) {
                         Ok(v) => v,
                         Err(_) if ln == 0 && line.chars().any(|c| c.is_ascii_alphabetic()) => continue,
                         Err(e) => return Err(Failure::Run(format!("{}:{}: {e}", path.display(), ln + 1))),
@@ -114,16 +89,11 @@ pub fn run(cmd: ShCommand) -> Result<(), Failure> {
             }
         }
         ShCommand::Project { light, bands, samples, seed, closed_form } => {
-            check_bands(bands)?;
-            let light = Light::parse(&light).map_err(Failure::Usage)?;
             let c = if closed_form {
                 light.closed_form(bands).ok_or_else(|| {
                     Failure::Usage("this light has no closed-form projection; drop --closed-form".into())
                 })?
             } else {
-                if samples == 0 {
-                    return Err(Failure::Usage("--samples must be at least 1".into()));
-                }
                 if samples.saturating_mul(bands * bands) > 400_000_000 {
                     return Err(Failure::Usage(format!(
                         "--samples {samples} × {} coefficients is too large a table",

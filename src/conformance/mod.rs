@@ -327,7 +327,7 @@ pub fn write_kit(dir: &Path) -> Result<Vec<Case>, String> {
 /// The rules a kit holds, in its order (from `kit.json`).
 pub fn kit_rules(dir: &Path) -> Result<Vec<String>, String> {
     let path = dir.join("kit.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = crate::io::read_text(&path, crate::io::MAX_TEXT_BYTES)?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let cases = v["cases"].as_array().ok_or_else(|| format!("{}: no \"cases\" list", path.display()))?;
     cases
@@ -341,7 +341,7 @@ pub fn kit_rules(dir: &Path) -> Result<Vec<String>, String> {
 /// Reads `dir/case.json`, checking what a draw would otherwise trip on.
 pub fn load_case(dir: &Path) -> Result<Case, String> {
     let path = dir.join("case.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = crate::io::read_text(&path, crate::io::MAX_TEXT_BYTES)?;
     let case: Case = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let bad = |what: String| Err(format!("{}: {what}", path.display()));
     if Framebuffer::new(case.width, case.height, Attachments::ALL).is_err() {

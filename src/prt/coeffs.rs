@@ -103,6 +103,10 @@ impl CoeffFile {
             epsilon: f64::from_le_bytes(b[48..56].try_into().expect("8 bytes")),
             fingerprint: b[56..88].try_into().expect("32 bytes"),
         };
+        if !crate::prt::BANDS.contains(&(header.bands as usize)) {
+            let (lo, hi) = (crate::prt::BANDS.start(), crate::prt::BANDS.end());
+            return Err(format!("{what}: {} bands; a coefficient file has {lo}..={hi}", header.bands));
+        }
         let payload = u64_at(88);
         let want = (header.vertices as u128) * (header.bands as u128).pow(2) * 4;
         if payload as u128 != want {
@@ -126,15 +130,20 @@ impl CoeffFile {
         if header.visibility > 2 {
             return Err(format!("{what}: unknown visibility method {}", header.visibility));
         }
-        let coeffs =
+        let coeffs: Vec<f32> =
             b[HEADER_LEN..end].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+        // A checksum proves the bytes are the ones written, not that the writer was sound.
+        if let Some(k) = coeffs.iter().position(|c| !c.is_finite()) {
+            let n2 = (header.bands as usize).pow(2);
+            return Err(format!("{what}: coefficient {} of vertex {} is {}", k % n2, k / n2, coeffs[k]));
+        }
         Ok(CoeffFile { header, coeffs })
     }
 
     /// Reads a file and checks it belongs to a mesh with this fingerprint.
     pub fn load(path: &Path, expect_fingerprint: Option<&[u8; 32]>) -> Result<CoeffFile, String> {
         let what = path.display().to_string();
-        let b = std::fs::read(path).map_err(|e| format!("{what}: cannot read: {e}"))?;
+        let b = crate::io::read_bytes(path, crate::io::MAX_MESH_BYTES)?;
         let f = CoeffFile::from_bytes(&b, &what)?;
         if let Some(fp) = expect_fingerprint
             && &f.header.fingerprint != fp
@@ -195,6 +204,25 @@ mod tests {
         let mut t = b.clone();
         t.push(0);
         assert!(CoeffFile::from_bytes(&t, "x").unwrap_err().contains("trailing"));
+    }
+
+    /// Files whose checksum is right but whose writer was not: no bands, too many, a NaN.
+    #[test]
+    fn sound_checksums_of_unsound_contents_are_refused() {
+        let mut f = sample();
+        f.coeffs[7] = f32::NAN;
+        let e = CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err();
+        assert!(e.contains("coefficient 3 of vertex 1 is NaN"), "{e}");
+        let mut f = sample();
+        f.header.bands = 0;
+        f.header.vertices = 0;
+        f.coeffs.clear();
+        assert!(CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err().contains("0 bands"));
+        let mut f = sample();
+        f.header.bands = 33;
+        f.header.vertices = 1;
+        f.coeffs = vec![0.0; 33 * 33];
+        assert!(CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err().contains("33 bands"));
     }
 
     #[test]

@@ -62,6 +62,59 @@ pub fn check_epsilon(e: f64) -> Result<(), String> {
     }
 }
 
+/// The band counts the precompute computes transfer in: n² f32 coefficients per vertex; above
+/// 32 bands (1,024 per vertex) the files outgrow any use the paper makes of them.
+pub const BANDS: std::ops::RangeInclusive<usize> = 1..=32;
+/// The sample table holds at most this many values (samples × bands², f64: 1.6 GB).
+pub const MAX_TABLE: usize = 200_000_000;
+
+/// The sample count N: at least 1 and, with one band, within [`MAX_TABLE`].
+pub fn check_samples(n: usize) -> Result<(), String> {
+    if n == 0 || n > MAX_TABLE {
+        return Err(format!("samples must be in 1..={MAX_TABLE}, got {n}"));
+    }
+    Ok(())
+}
+
+/// The band count, in [`BANDS`].
+pub fn check_bands(b: usize) -> Result<(), String> {
+    if !BANDS.contains(&b) {
+        return Err(format!("bands must be in {}..={}, got {b}", BANDS.start(), BANDS.end()));
+    }
+    Ok(())
+}
+
+/// The hemi-cube resolution R: even (the side faces are R × R/2) and in 2..=4096.
+pub fn check_hemicube_res(r: usize) -> Result<(), String> {
+    if r < 2 || r % 2 != 0 || r > 4096 {
+        return Err(format!("hemicube_res must be even and in 2..=4096, got {r}"));
+    }
+    Ok(())
+}
+
+impl Options {
+    /// Every rule these options break, one message per knob (none: the precompute may run).
+    /// A scene's `[precompute]`, the flags of `prtref precompute` and [`precompute`] itself
+    /// all check by this.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out: Vec<String> = vec![];
+        out.extend(check_samples(self.samples).err());
+        out.extend(check_bands(self.bands).err());
+        if let transfer::Method::Hemicube { res } = self.method {
+            out.extend(check_hemicube_res(res).err());
+        }
+        out.extend(check_epsilon(self.epsilon).err());
+        if out.is_empty() && self.samples.saturating_mul(self.bands * self.bands) > MAX_TABLE {
+            out.push(format!(
+                "samples × bands² = {} × {} is a table of more than {MAX_TABLE} values",
+                self.samples,
+                self.bands * self.bands
+            ));
+        }
+        out
+    }
+}
+
 /// The BVH over every triangle of the objects (all occlude, whether or not they receive
 /// transfer).
 pub fn bvh_of(objects: &[Object]) -> bvh::Bvh {
@@ -119,16 +172,9 @@ pub fn precompute(
     on_vertex: &(dyn Fn() + Sync),
 ) -> Result<(Vec<ObjectTransfer>, Timings, transfer::TransferStats), String> {
     use std::time::Instant;
-    if opts.samples == 0 || opts.bands == 0 || opts.bands > 32 {
-        return Err(format!("samples must be ≥ 1 and bands in 1..=32 (got {} and {})", opts.samples, opts.bands));
-    }
-    check_epsilon(opts.epsilon)?;
-    if opts.samples.saturating_mul(opts.bands * opts.bands) > 200_000_000 {
-        return Err(format!(
-            "{} samples × {} coefficients is too large a table",
-            opts.samples,
-            opts.bands * opts.bands
-        ));
+    let problems = opts.problems();
+    if !problems.is_empty() {
+        return Err(problems.join("\n"));
     }
     let mut timings = Timings::default();
     let t0 = Instant::now();

@@ -39,7 +39,7 @@ pub fn write_u32(path: &Path, shape: &[usize], data: &[u32]) -> Result<(), Strin
 /// raw 32-bit words.
 fn read_words(path: &Path, descr: &str) -> Result<(Vec<usize>, Vec<[u8; 4]>), String> {
     let what = path.display();
-    let b = std::fs::read(path).map_err(|e| format!("{what}: cannot read: {e}"))?;
+    let b = crate::io::read_bytes(path, crate::io::MAX_MESH_BYTES)?;
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" || b[6] != 1 {
         return Err(format!("{what}: not a version-1 .npy file"));
     }

@@ -21,10 +21,16 @@ use super::window::floor_i64;
 /// An image file's texels as one RGBA8 level: (width, height, texels with row 0 at t = 0, the
 /// file's bottom row).
 pub fn read_rgba8_level(path: &std::path::Path) -> Result<(usize, usize, Vec<[u8; 4]>), String> {
-    let img = image::open(path).map_err(|e| format!("{}: cannot read texture: {e}", path.display()))?.to_rgba8();
+    let img = crate::io::read_image(path, "texture")?;
+    Ok(rgba8_level(&img))
+}
+
+/// A decoded image as one RGBA8 level, bottom row first (GL's t = 0).
+pub fn rgba8_level(img: &image::DynamicImage) -> (usize, usize, Vec<[u8; 4]>) {
+    let img = img.to_rgba8();
     let (w, h) = (img.width() as usize, img.height() as usize);
     let texels = (0..h).rev().flat_map(|j| (0..w).map(move |i| (i, j)));
-    Ok((w, h, texels.map(|(i, j)| img.get_pixel(i as u32, j as u32).0).collect()))
+    (w, h, texels.map(|(i, j)| img.get_pixel(i as u32, j as u32).0).collect())
 }
 
 /// The size of the mip level below a w×h level: max(1, ⌊w/2⌋) × max(1, ⌊h/2⌋).

@@ -148,7 +148,7 @@ fn load_texture(base: &Path, o: &ObjectInputs) -> Result<Texture, String> {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = crate::io::read_text(path, crate::io::MAX_TEXT_BYTES)?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 

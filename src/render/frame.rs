@@ -313,7 +313,10 @@ impl<'a> Renderer<'a> {
                 }
             };
             let texture = match &o.texture {
-                Some(TextureSource::File(p)) if plan.objects[i].texture => Some(Texture::load_rgba8(p, true)?),
+                Some(TextureSource::File { path, texels: t }) if plan.objects[i].texture => Some(
+                    Texture::rgba8(t.width, t.height, &t.texels, true)
+                        .map_err(|e| format!("{}: {e}", path.display()))?,
+                ),
                 Some(TextureSource::Wood) if plan.objects[i].texture => {
                     Some(Texture::rgba8(256, 256, &crate::scene::procedural::wood_texture(256), true)?)
                 }
@@ -412,6 +415,23 @@ impl<'a> Renderer<'a> {
     /// The same into `targets` (the image lands in `targets.image`), reusing the previous
     /// frame's targets: what an animation loop calls.
     pub fn render_mode_into(&self, frame: usize, mode: Mode, targets: &mut FrameTargets) -> FrameTimes {
+        let times = self.draw_mode_into(frame, mode, targets);
+        // The validator's promise (docs/robustness.md): a scene it accepts renders finite. Checked
+        // here in debug builds; tests/extreme_scenes.rs and tests/scene_mutations.rs check it in
+        // release.
+        if cfg!(debug_assertions)
+            && let Some(fb) = &targets.image
+        {
+            let colour = fb.read_color();
+            if let Some(i) = colour.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
+                let (x, y) = (i % self.width, i / self.width);
+                panic!("{}: frame {frame}: pixel ({x}, {y}) is {:?}", self.scene.path.display(), colour[i]);
+            }
+        }
+        times
+    }
+
+    fn draw_mode_into(&self, frame: usize, mode: Mode, targets: &mut FrameTargets) -> FrameTimes {
         use super::fixed_function::{FixedFs, FixedLight, FixedMaterial, FixedVs, FlatFs};
         let t0 = Instant::now();
         let scene = self.scene;

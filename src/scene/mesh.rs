@@ -127,8 +127,13 @@ fn prescan(path: &Path, text: &str) -> Result<(), MeshError> {
 impl Mesh {
     /// Loads an OBJ file (all its objects and groups as one mesh).
     pub fn load_obj(path: &Path) -> Result<Mesh, MeshError> {
-        let text = std::fs::read_to_string(path).map_err(|e| err(format!("{}: cannot read: {e}", path.display())))?;
-        prescan(path, &text)?;
+        let text = crate::io::read_text(path, crate::io::MAX_MESH_BYTES).map_err(err)?;
+        Mesh::from_obj_text(&text, path)
+    }
+
+    /// An OBJ file's text as a mesh, as if read from `path` (the messages name it).
+    pub fn from_obj_text(text: &str, path: &Path) -> Result<Mesh, MeshError> {
+        prescan(path, text)?;
         let opts =
             tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
         let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| Err(tobj::LoadError::OpenFileFailed))

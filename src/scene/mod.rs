@@ -182,9 +182,24 @@ fn default_shelf_board() -> f64 {
 /// Where a decal texture comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum TextureSource {
-    File(PathBuf),
+    /// An image file, decoded at load (so a broken file is said before any work) and kept.
+    File { path: PathBuf, texels: std::sync::Arc<DecodedTexture> },
     /// `texture = "procedural:wood"`: generated at load (procedural::wood_texture, 256²).
     Wood,
+}
+
+/// A texture file's texels as one RGBA8 level, row 0 at t = 0 (`texture::read_rgba8_level`).
+#[derive(Clone, PartialEq)]
+pub struct DecodedTexture {
+    pub width: usize,
+    pub height: usize,
+    pub texels: Vec<[u8; 4]>,
+}
+
+impl std::fmt::Debug for DecodedTexture {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "DecodedTexture({}×{})", self.width, self.height)
+    }
 }
 
 fn default_floor_size() -> f64 {
@@ -309,10 +324,16 @@ fn transform_of(spec: &TransformSpec, mesh: &Mesh, what: &str) -> Result<DMat4, 
 impl Scene {
     /// Reads and loads a scene file: every error names the file, and the object or key.
     pub fn load(path: &Path) -> Result<Scene, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let file: SceneFile = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::io::read_text(path, crate::io::MAX_TEXT_BYTES)?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Scene::from_file(file, path, &base)
+        Scene::from_toml(&text, path, &base)
+    }
+
+    /// A scene from its TOML text, as if read from `path`: the messages name `path`, and mesh
+    /// and texture files resolve against `base` (then the model path, docs/scene.md).
+    pub fn from_toml(text: &str, path: &Path, base: &Path) -> Result<Scene, String> {
+        let file: SceneFile = toml::from_str(text).map_err(|e| format!("{}: {e}", path.display()))?;
+        Scene::from_file(file, path, base)
     }
 
     /// Checks the whole scene before any work and builds it. Every problem found is reported
@@ -331,19 +352,12 @@ impl Scene {
 
     fn build(file: &SceneFile, path: &Path, base: &Path, problems: &mut Vec<String>) -> Option<Scene> {
         let p = path.display();
-        let s = &file.precompute;
-        if s.samples == 0
-            || s.bands == 0
-            || s.bands > 32
-            || s.hemicube_res < 2
-            || s.hemicube_res > 4096
-            || s.hemicube_res % 2 != 0
-        {
-            problems.push(format!(
-                "{p}: [precompute] needs samples ≥ 1, bands in 1..=32 and an even hemicube_res in 2..=4096"
-            ));
+        let mut knobs = file.precompute.options().problems();
+        // Checked with ray-cast visibility too: `precompute --visibility hemicube` uses it.
+        if file.precompute.visibility == Visibility::Raycast {
+            knobs.extend(crate::prt::check_hemicube_res(file.precompute.hemicube_res).err());
         }
-        if let Err(m) = crate::prt::check_epsilon(s.epsilon) {
+        for m in knobs {
             problems.push(format!("{p}: [precompute] {m}"));
         }
         if file.objects.is_empty() {
@@ -428,8 +442,11 @@ impl Scene {
             ));
         }
         let m = &spec.material;
-        if !m.diffuse.iter().chain(&m.specular).all(|c| c.is_finite() && *c >= 0.0) || !(m.shininess >= 0.0) {
-            return Err(format!("{what}: material colours must be finite and ≥ 0, shininess ≥ 0"));
+        let colour = |c: &f32| (0.0..=MAX_RADIANCE).contains(&(*c as f64));
+        if !(m.diffuse.iter().chain(&m.specular).all(colour) && m.shininess >= 0.0 && m.shininess.is_finite()) {
+            return Err(format!(
+                "{what}: material colours must be in [0, {MAX_RADIANCE:e}] and shininess finite and ≥ 0"
+            ));
         }
         let texture = match m.texture.as_deref() {
             Some("procedural:wood") => Some(TextureSource::Wood),
@@ -439,9 +456,10 @@ impl Scene {
                     return Err(format!("{what}: material.texture '{}' not found", path.display()));
                 }
                 // Decoded now, so that a broken file is said before any precompute.
-                image::open(&path)
-                    .map_err(|e| format!("{what}: material.texture '{}': cannot decode: {e}", path.display()))?;
-                Some(TextureSource::File(path))
+                let (width, height, texels) = crate::raster::texture::read_rgba8_level(&path)
+                    .map_err(|e| format!("{what}: material.texture {e}"))?;
+                let texels = std::sync::Arc::new(DecodedTexture { width, height, texels });
+                Some(TextureSource::File { path, texels })
             }
             None => None,
         };
@@ -490,9 +508,16 @@ pub const MAX_COORDINATE: f64 = 1e30;
 /// An environment light of the scene file, checked.
 fn environment_light(e: &view::EnvironmentSpec, base: &Path, what: &str) -> Result<crate::sh::lights::Light, String> {
     let unit = |d: [f64; 3]| crate::sh::basis::normalize(d).map_err(|e| format!("{what}: {e}"));
+    let radiance = |v: &[f64], name: &str| match check_radiance(v, &format!("{what}: {name}")) {
+        Some(m) => Err(m),
+        None => Ok(()),
+    };
     Ok(match e {
-        view::EnvironmentSpec::Sky { a, b, up } => crate::sh::lights::Light::Sky { up: unit(*up)?, a: *a, b: *b },
-        view::EnvironmentSpec::Area { direction, angle, solid_angle, radiance } => {
+        view::EnvironmentSpec::Sky { a, b, up } => {
+            radiance(&[*a, *b], "a, b")?;
+            crate::sh::lights::Light::Sky { up: unit(*up)?, a: *a, b: *b }
+        }
+        view::EnvironmentSpec::Area { direction, angle, solid_angle, radiance: radiance_value } => {
             let half = match (angle, solid_angle) {
                 (Some(deg), None) if *deg > 0.0 && *deg <= 180.0 => deg.to_radians(),
                 // Ω = 2π(1 − cos α)
@@ -503,10 +528,18 @@ fn environment_light(e: &view::EnvironmentSpec, base: &Path, what: &str) -> Resu
                     return Err(format!("{what}: an area light needs one of angle (0, 180] or solid_angle (0, 4π]"));
                 }
             };
-            crate::sh::lights::Light::Cone { axis: unit(*direction)?, half_angle: half, radiance: *radiance }
+            radiance(&[*radiance_value], "radiance")?;
+            crate::sh::lights::Light::Cone { axis: unit(*direction)?, half_angle: half, radiance: *radiance_value }
         }
         view::EnvironmentSpec::Envmap { path: ep, scale } => {
+            radiance(&[*scale], "scale")?;
             let mut map = crate::sh::lights::EnvMap::load(&base.join(ep)).map_err(|e| format!("{what}: {e}"))?;
+            let peak = map.rgb.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs() as f64));
+            if peak * scale.abs() > MAX_RADIANCE {
+                return Err(format!(
+                    "{what}: the map's brightest value {peak:e} × scale {scale:e} is beyond {MAX_RADIANCE:e}"
+                ));
+            }
             map.rgb.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= *scale as f32));
             crate::sh::lights::Light::Environment(map)
         }
@@ -524,6 +557,22 @@ fn check_direction(v: [f64; 3], what: &str) -> Option<String> {
         return Some(format!("{what}: its length overflows ({v:?}); give a direction of moderate size"));
     }
     (len == 0.0).then(|| format!("{what}: must not be zero"))
+}
+
+/// The largest magnitude of a colour or radiance: light colours, material colours,
+/// environment radiance (after its scale). A pixel is a product of at most three of them
+/// (light × environment-or-material × texture) and constants below 10³, so with 10¹⁰ each it
+/// stays below 10³³, far inside f32 (3.4·10³⁸); the sun's luminance, 1.6·10⁹ cd/m², fits.
+pub const MAX_RADIANCE: f64 = 1e10;
+
+/// Values finite in their type and within ±[`MAX_RADIANCE`].
+fn check_radiance<T: Into<f64> + Copy + std::fmt::LowerExp>(v: &[T], what: &str) -> Option<String> {
+    check_finite(v, what).or_else(|| {
+        v.iter().position(|c| (*c).into().abs() > MAX_RADIANCE).map(|k| {
+            let at = if v.len() == 1 { String::new() } else { format!(" component {k}") };
+            format!("{what}:{at} {:e} is beyond ±{MAX_RADIANCE:e}", v[k])
+        })
+    })
 }
 
 /// Finite values of the type a field is used in (f32 fields were converted from the TOML's
@@ -549,8 +598,8 @@ fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
     if !(0.0..=90.0).contains(&l.angle) {
         out.push(format!("{p}: [light] angle must be in [0, 90] degrees, got {}", l.angle));
     }
-    out.extend(check_finite(&l.color, &format!("{p}: [light] color (f32)")));
-    out.extend(check_finite(&l.specular, &format!("{p}: [light] specular (f32)")));
+    out.extend(check_radiance(&l.color, &format!("{p}: [light] color (f32)")));
+    out.extend(check_radiance(&l.specular, &format!("{p}: [light] specular (f32)")));
     out.extend(check_direction(l.animation.axis, &format!("{p}: [light] animation.axis")));
     out.extend(check_finite(&[l.animation.degrees_per_frame], &format!("{p}: [light] animation.degrees_per_frame")));
     let sh = &file.shadow;
@@ -769,7 +818,7 @@ mod tests {
             "[[object]]\nname = \"s\"\nprocedural = { kind = \"bookshelf\" }\nmaterial = { texture = \"t.png\" }\n";
         let file: SceneFile = toml::from_str(text).unwrap();
         let e = Scene::from_file(file, &d.join("s.toml"), &d).unwrap_err();
-        assert!(e.contains("t.png") && e.contains("cannot decode"), "{e}");
+        assert!(e.contains("t.png") && e.contains("cannot read texture"), "{e}");
     }
 
     #[test]

@@ -28,7 +28,7 @@ impl EnvMap {
     /// Loads PNG, Radiance HDR or OpenEXR (by the image crate). 8-bit images are taken as
     /// linear values in [0, 1], unconverted.
     pub fn load(path: &Path) -> Result<EnvMap, String> {
-        let img = image::open(path).map_err(|e| format!("{}: cannot read environment map: {e}", path.display()))?;
+        let img = crate::io::read_image(path, "environment map")?;
         let img = img.to_rgb32f();
         let (w, h) = (img.width() as usize, img.height() as usize);
         if w == 0 || h == 0 {

@@ -2,9 +2,12 @@
 //! program, for a profiler or an instruction counter: criterion's bench is the speed check,
 //! this is the magnifying glass.
 //!
-//!     cargo build --release --example raster_profile
-//!     target/release/examples/raster_profile WORKLOAD [DRAWS] [par]
-//!     valgrind --tool=cachegrind --cache-sim=no target/release/examples/raster_profile c 3
+//!     cargo bench --bench raster_profile -- WORKLOAD [DRAWS] [par]
+//!     cargo bench --bench raster_profile --no-run    # prints the executable's path, for
+//!     valgrind --tool=cachegrind --cache-sim=no target/release/deps/raster_profile-HASH c 3
+//!
+//! A bench target (built only by `cargo bench` and `--all-targets`, with the bench profile's
+//! debug info) rather than an example, which `cargo test` would build every time.
 //!
 //! Workloads: `a` (100K small triangles, a flat shader), `b` (a depth-only fill at 2048²),
 //! `c` (Phong + PCF, full screen). DRAWS (default 1) draws are made on this thread, or on
@@ -18,7 +21,8 @@ use prtref::raster::*;
 use workloads::*;
 
 fn main() {
-    let mut args = std::env::args().skip(1);
+    // `cargo bench` appends --bench to the arguments it passes.
+    let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let which = args.next().unwrap_or_else(|| "c".into());
     let n: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1);
     let exec = if args.next().as_deref() == Some("par") { Exec::Parallel } else { Exec::Serial };

@@ -1,0 +1,4 @@
+//! Fuzz target: prtref::fuzz_checks::prt (its contract is stated there).
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| prtref::fuzz_checks::prt(data));
