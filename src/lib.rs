@@ -6,7 +6,6 @@ pub mod compare;
 pub mod conformance;
 pub mod figures;
 pub mod flags;
-pub mod fuzz_checks;
 pub mod io;
 pub mod math;
 pub mod prt;

@@ -76,6 +76,7 @@ const EXTREMES: &[(&str, &str, &str)] = &[
     ("light", "angle", "0.0"),
     ("light", "angle", "90.0"),
     ("light", "animation", "{ axis = [1e-150, 1.0, 0.0], degrees_per_frame = 1e300 }"),
+    ("light", "animation", "{ axis = [1e150, 1.0, 0.0], degrees_per_frame = -360.0 }"),
     ("light", "animation", "{ axis = [0.0, 1.0, 0.0], degrees_per_frame = -1e-300 }"),
     ("image", "background", "[3.0e38, -3.0e38, 0.0]"),
     ("shadow", "offset_factor", "1e30"),

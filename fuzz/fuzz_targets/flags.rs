@@ -1,4 +1,7 @@
-//! Fuzz target: prtref::fuzz_checks::flags (its contract is stated there).
+//! Fuzz target: checks::flags (its contract is stated there).
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| prtref::fuzz_checks::flags(data));
+#[path = "../checks.rs"]
+mod checks;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::flags(data));

@@ -1,4 +1,7 @@
-//! Fuzz target: prtref::fuzz_checks::image (its contract is stated there).
+//! Fuzz target: checks::image (its contract is stated there).
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| prtref::fuzz_checks::image(data));
+#[path = "../checks.rs"]
+mod checks;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::image(data));

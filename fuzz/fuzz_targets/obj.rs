@@ -1,4 +1,7 @@
-//! Fuzz target: prtref::fuzz_checks::obj (its contract is stated there).
+//! Fuzz target: checks::obj (its contract is stated there).
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| prtref::fuzz_checks::obj(data));
+#[path = "../checks.rs"]
+mod checks;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::obj(data));

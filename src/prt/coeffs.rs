@@ -130,6 +130,24 @@ impl CoeffFile {
         if header.visibility > 2 {
             return Err(format!("{what}: unknown visibility method {}", header.visibility));
         }
+        // Every header byte means one thing, so that a file reads back to its own bytes.
+        if b[41..44] != [0, 0, 0] {
+            return Err(format!("{what}: reserved header bytes 41..44 are not zero"));
+        }
+        let res = header.hemicube_res as usize;
+        let res_ok = if header.visibility == 0 { crate::prt::check_hemicube_res(res).is_ok() } else { res == 0 };
+        if !res_ok {
+            return Err(format!(
+                "{what}: hemi-cube resolution {} with visibility {} (an even 2..=4096 for the hemi-cube, else 0)",
+                header.hemicube_res, header.visibility
+            ));
+        }
+        if header.samples == 0 || !(header.epsilon.is_finite() && header.epsilon >= 0.0) {
+            return Err(format!(
+                "{what}: {} samples and ε = {} (at least one sample, ε finite and ≥ 0)",
+                header.samples, header.epsilon
+            ));
+        }
         let coeffs: Vec<f32> =
             b[HEADER_LEN..end].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
         // A checksum proves the bytes are the ones written, not that the writer was sound.
@@ -204,6 +222,34 @@ mod tests {
         let mut t = b.clone();
         t.push(0);
         assert!(CoeffFile::from_bytes(&t, "x").unwrap_err().contains("trailing"));
+    }
+
+    /// Headers with a sound checksum but unsound fields: reserved bytes set (found by the prt
+    /// fuzz target: such a file read back to other bytes), a resolution that disagrees with the
+    /// visibility, no samples, a NaN ε.
+    #[test]
+    fn sound_checksums_of_unsound_headers_are_refused() {
+        let resummed = |mut b: Vec<u8>| {
+            b.truncate(b.len() - 32);
+            let sum: [u8; 32] = Sha256::digest(&b).into();
+            b.extend_from_slice(&sum);
+            b
+        };
+        let mut r = sample().to_bytes();
+        r[42] = 225;
+        assert!(CoeffFile::from_bytes(&resummed(r), "x").unwrap_err().contains("reserved"));
+        for (visibility, res) in [(0, 0), (0, 7), (1, 32), (2, 64)] {
+            let mut f = sample();
+            f.header.visibility = visibility;
+            f.header.hemicube_res = res;
+            assert!(CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err().contains("hemi-cube resolution"));
+        }
+        let mut f = sample();
+        f.header.samples = 0;
+        assert!(CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err().contains("0 samples"));
+        let mut f = sample();
+        f.header.epsilon = f64::NAN;
+        assert!(CoeffFile::from_bytes(&f.to_bytes(), "x").unwrap_err().contains("ε = NaN"));
     }
 
     /// Files whose checksum is right but whose writer was not: no bands, too many, a NaN.

@@ -69,21 +69,36 @@ fn prescan(path: &Path, text: &str) -> Result<(), MeshError> {
             _ => {}
         }
     }
-    let check_ref = |tok: &str, count: i64, what: &str, ln: usize| -> Result<(), MeshError> {
+    // A positive index counts from the file's first element; a negative one back from the last
+    // element defined *before its line* (OBJ's relative indices), so -3 after two normals is
+    // out of range even when more follow.
+    let check_ref = |tok: &str, count: i64, so_far: i64, what: &str, ln: usize| -> Result<(), MeshError> {
         if tok.is_empty() {
             return Ok(());
         }
         let i: i64 = tok.parse().map_err(|_| err(format!("{p}:{ln}: '{tok}' is not a {what} index")))?;
-        let ok = if i > 0 { i <= count } else { i < 0 && -i <= count };
-        if !ok {
+        if i == 0 {
+            return Err(err(format!("{p}:{ln}: face refers to {what} 0 (OBJ indices start at 1)")));
+        }
+        if i > count {
             return Err(err(format!("{p}:{ln}: face refers to {what} {i}, but the file has {count}")));
+        }
+        if i < 0 && -i > so_far {
+            return Err(err(format!("{p}:{ln}: face refers to {what} {i}, but only {so_far} precede it")));
         }
         Ok(())
     };
+    let (mut sv, mut svt, mut svn) = (0i64, 0i64, 0i64);
     for (k, line) in text.lines().enumerate() {
         let ln = k + 1;
         let mut it = line.split_whitespace();
         let Some(tag) = it.next() else { continue };
+        match tag {
+            "v" => sv += 1,
+            "vt" => svt += 1,
+            "vn" => svn += 1,
+            _ => {}
+        }
         match tag {
             "v" | "vn" | "vt" => {
                 let want = if tag == "vt" { 2 } else { 3 };
@@ -94,8 +109,9 @@ fn prescan(path: &Path, text: &str) -> Result<(), MeshError> {
                 let mut v = [0.0f64; 3];
                 for (j, t) in vals.iter().take(3).enumerate() {
                     let x: f64 = t.parse().map_err(|_| err(format!("{p}:{ln}: '{t}' is not a number")))?;
-                    if !x.is_finite() {
-                        return Err(err(format!("{p}:{ln}: coordinate '{t}' is not finite")));
+                    // Finite in f32, the type the OBJ reader stores (1e94 is finite in f64 only).
+                    if !(x as f32).is_finite() {
+                        return Err(err(format!("{p}:{ln}: coordinate '{t}' is not finite in f32")));
                     }
                     v[j] = x;
                 }
@@ -110,12 +126,12 @@ fn prescan(path: &Path, text: &str) -> Result<(), MeshError> {
                 }
                 for c in corners {
                     let mut parts = c.split('/');
-                    check_ref(parts.next().unwrap_or(""), nv, "vertex", ln)?;
+                    check_ref(parts.next().unwrap_or(""), nv, sv, "vertex", ln)?;
                     if c.split('/').next().unwrap_or("").is_empty() {
                         return Err(err(format!("{p}:{ln}: face corner '{c}' has no vertex index")));
                     }
-                    check_ref(parts.next().unwrap_or(""), nvt, "texture coordinate", ln)?;
-                    check_ref(parts.next().unwrap_or(""), nvn, "normal", ln)?;
+                    check_ref(parts.next().unwrap_or(""), nvt, svt, "texture coordinate", ln)?;
+                    check_ref(parts.next().unwrap_or(""), nvn, svn, "normal", ln)?;
                 }
             }
             _ => {}
@@ -459,6 +475,20 @@ mod tests {
             ("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "range.obj:4"),
             ("word.obj", "v 0 0 0\nv 1 zero 0\n", "word.obj:2"),
             ("short.obj", "v 0 0\n", "short.obj:1"),
+            // Finite in f64, inf in the f32 the reader stores (found by the obj fuzz target).
+            (
+                "f32.obj",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 1e94 1\nf 1/1 2/1 3/1\n",
+                "f32.obj:4: coordinate '1e94' is not finite in f32",
+            ),
+            ("f32v.obj", "v 0 0 0\nv 1 0 0\nv 0 -4e38 0\nf 1 2 3\n", "f32v.obj:3"),
+            // Relative indices count back from their own line (found by the obj fuzz target:
+            // the reader's index arithmetic overflowed).
+            (
+                "relative.obj",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//-3 2//-1 3//-1\nvn 0 0 1\nvn 0 0 1\n",
+                "relative.obj:5: face refers to normal -3, but only 1 precede it",
+            ),
             ("vn.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "vn.obj:4"),
             ("none.obj", "v 0 0 0\nv 1 0 0\n", "no triangles"),
             ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "no triangles"),

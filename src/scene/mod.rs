@@ -601,7 +601,12 @@ fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
     out.extend(check_radiance(&l.color, &format!("{p}: [light] color (f32)")));
     out.extend(check_radiance(&l.specular, &format!("{p}: [light] specular (f32)")));
     out.extend(check_direction(l.animation.axis, &format!("{p}: [light] animation.axis")));
-    out.extend(check_finite(&[l.animation.degrees_per_frame], &format!("{p}: [light] animation.degrees_per_frame")));
+    // One turn per frame at most (more only aliases), so that the angle of any frame number
+    // stays finite: 360° × usize::MAX is 6.6·10²¹.
+    let dpf = l.animation.degrees_per_frame;
+    if !(dpf.abs() <= 360.0) {
+        out.push(format!("{p}: [light] animation.degrees_per_frame must be in [-360, 360], got {dpf}"));
+    }
     let sh = &file.shadow;
     if sh.size < 16 || sh.size > 16384 {
         out.push(format!("{p}: [shadow] size must be in 16..=16384, got {}", sh.size));
