@@ -605,7 +605,7 @@ fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
     // stays finite: 360° × usize::MAX is 6.6·10²¹.
     let dpf = l.animation.degrees_per_frame;
     if !(dpf.abs() <= 360.0) {
-        out.push(format!("{p}: [light] animation.degrees_per_frame must be in [-360, 360], got {dpf}"));
+        out.push(format!("{p}: [light] animation.degrees_per_frame must be in [-360, 360], got {dpf:e}"));
     }
     let sh = &file.shadow;
     if sh.size < 16 || sh.size > 16384 {
@@ -795,7 +795,11 @@ mod tests {
             ),
             (
                 "[light]\nanimation = { axis = [0, 1, 0], degrees_per_frame = nan }\n",
-                "animation.degrees_per_frame: is NaN",
+                "animation.degrees_per_frame must be in [-360, 360], got NaN",
+            ),
+            (
+                "[light]\nanimation = { axis = [0, 1, 0], degrees_per_frame = 1e300 }\n",
+                "animation.degrees_per_frame must be in [-360, 360], got 1e300",
             ),
             ("[image]\nbackground = [0.1, nan, 0.1]\n", "[image] background: component 1 is NaN"),
             ("[camera]\neye = [1, 1, 1]\ntarget = [0, 0, 0]\nnear = 2\nfar = 1\n", "near must be below far"),
