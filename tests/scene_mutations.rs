@@ -74,9 +74,9 @@ fn every_mutant_is_refused_by_name_or_renders_finite() {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let cache = common::temp_dir("mutants");
     let (mut refused, mut rendered, mut accepted) = (0, 0, 0);
-    // Every refusal is checked; of the accepted mutants every second is rendered (each needs
+    // Every refusal is checked; of the accepted mutants every fourth is rendered (each needs
     // its own light precompute), all of them with PRTREF_MUTANTS=all.
-    let stride = if std::env::var("PRTREF_MUTANTS").is_ok_and(|v| v == "all") { 1 } else { 2 };
+    let stride = if std::env::var("PRTREF_MUTANTS").is_ok_and(|v| v == "all") { 1 } else { 4 };
     for name in ["bookshelf", "boxes", "branches", "demo"] {
         let path = models.join(format!("{name}.toml"));
         let doc: Value = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
