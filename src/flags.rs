@@ -11,8 +11,8 @@
 
 use std::ops::RangeInclusive;
 
-/// The largest image side any command renders (the scene's `[image]` has the same bound).
-pub const MAX_SIDE: usize = 16384;
+/// The largest image side any command renders: the scene's `[image]` bound.
+pub const MAX_SIDE: usize = crate::scene::MAX_IMAGE_SIDE;
 /// Worker threads a command starts at most.
 pub const THREADS: RangeInclusive<usize> = 1..=1024;
 /// Frames of the moving light a command renders or exports at most.
@@ -89,26 +89,23 @@ pub fn epsilon(s: &str) -> Result<f64, String> {
     Ok(e)
 }
 
+/// A finite real flag that meets `ok`, which `rule` states ("≥ 0", "> 0").
+fn real(flag: &str, s: &str, ok: impl Fn(f64) -> bool, rule: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("--{flag} '{s}' is not a number"))?;
+    if !(v.is_finite() && ok(v)) {
+        return Err(format!("--{flag} must be finite and {rule}, got {v}"));
+    }
+    Ok(v)
+}
+
 /// A real flag that must be finite and at least `min` (`--tolerance`: ≥ 0).
 pub fn at_least(flag: &'static str, min: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
-    move |s: &str| {
-        let v: f64 = s.trim().parse().map_err(|_| format!("--{flag} '{s}' is not a number"))?;
-        if !(v.is_finite() && v >= min) {
-            return Err(format!("--{flag} must be finite and ≥ {min}, got {v}"));
-        }
-        Ok(v)
-    }
+    move |s: &str| real(flag, s, |v| v >= min, &format!("≥ {min}"))
 }
 
 /// A real flag that must be finite and above zero (`--gain`).
 pub fn positive(flag: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
-    move |s: &str| {
-        let v: f64 = s.trim().parse().map_err(|_| format!("--{flag} '{s}' is not a number"))?;
-        if !(v.is_finite() && v > 0.0) {
-            return Err(format!("--{flag} must be finite and > 0, got {v}"));
-        }
-        Ok(v)
-    }
+    move |s: &str| real(flag, s, |v| v > 0.0, "> 0")
 }
 
 /// "x,y,z": three finite numbers (in f64, the type the SH tools evaluate in).

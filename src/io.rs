@@ -53,7 +53,7 @@ pub fn read_text(path: &Path, max: u64) -> Result<String, String> {
 /// of that size compress far below this).
 pub const MAX_IMAGE_BYTES: u64 = 4 << 30;
 /// Decoded images are at most this many pixels per side, like every image prtref renders.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_IMAGE_SIDE: u32 = crate::scene::MAX_IMAGE_SIDE as u32;
 /// …and the decoder allocates at most this much for one image.
 pub const MAX_IMAGE_ALLOC: u64 = 2 << 30;
 

@@ -559,6 +559,9 @@ fn check_direction(v: [f64; 3], what: &str) -> Option<String> {
     (len == 0.0).then(|| format!("{what}: must not be zero"))
 }
 
+/// The largest side of an image prtref renders or decodes (`[image]`, `--size`, the decoder).
+pub const MAX_IMAGE_SIDE: usize = 16384;
+
 /// The largest magnitude of a colour or radiance: light colours, material colours,
 /// environment radiance (after its scale). A pixel is a product of at most three of them
 /// (light × environment-or-material × texture) and constants below 10³, so with 10¹⁰ each it
@@ -589,8 +592,12 @@ fn check_view(file: &SceneFile, path: &Path) -> Vec<String> {
     let p = path.display();
     let mut out = vec![];
     let img = &file.image;
-    if img.width == 0 || img.height == 0 || img.width > 16384 || img.height > 16384 {
-        out.push(format!("{p}: [image] width and height must be in 1..=16384, got {}×{}", img.width, img.height));
+    let side = 1..=MAX_IMAGE_SIDE;
+    if !(side.contains(&img.width) && side.contains(&img.height)) {
+        out.push(format!(
+            "{p}: [image] width and height must be in 1..={MAX_IMAGE_SIDE}, got {}×{}",
+            img.width, img.height
+        ));
     }
     out.extend(check_finite(&img.background, &format!("{p}: [image] background")));
     let l = &file.light;
